@@ -1,0 +1,1 @@
+"""Hardware side of the planar TDCR stack: serial protocol, links, tension control, nodes."""

@@ -1,0 +1,26 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>tdcr_model</name>
+  <version>0.1.0</version>
+  <description>
+    Numerical model of a planar tendon-driven continuum robot (TDCR): Cosserat-rod statics
+    with tendon friction, forward and inverse statics, stability (critical tendon forces),
+    stiffness and continuation. A pure Python/NumPy/Numba core that never imports rclpy,
+    plus the tdcr-model command-line tool.
+  </description>
+  <maintainer email="tdcr-maintainers@example.com">TDCR stack maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>tdcr_msgs_py</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

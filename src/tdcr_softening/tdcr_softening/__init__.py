@@ -1,0 +1,1 @@
+"""Softening planner of the planar TDCR stack: stiffness curves, feasibility, ramps, nodes."""
