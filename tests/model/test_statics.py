@@ -237,3 +237,17 @@ def test_non_convergent_case_returns_within_a_second(two_disk):
     r = forward_statics(two_disk, 10.0, 0.0, time_limit_s=1e-4)
     assert time.perf_counter() - t < 1.0
     assert not r.converged and "time limit" in r.message
+
+
+def test_single_tendon_branch_ends_where_the_tendon_holes_collide(one_disk):
+    # Sec. III.A: the stable part of Branch 1 ends at T1 = 46 N, where the end disk's hole
+    # meets the base hole (configuration 5 of Fig. 3): the chord length goes through zero
+    r, rows = None, []
+    for t in np.arange(44.0, 47.0, 0.02):
+        r = forward_statics(one_disk, t, 0.0, x0=r)
+        assert r.converged
+        rows.append((r.min_chord_m, t, r.hole_collision))
+    chord, t_min, flagged = min(rows)
+    assert t_min == pytest.approx(46.0, abs=1.0)
+    assert chord < 1e-3 and flagged
+    assert not forward_statics(one_disk, 30.0, 0.0).hole_collision

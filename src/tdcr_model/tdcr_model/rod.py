@@ -24,8 +24,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dop
+
+from ._jit import njit
 
 __all__ = ["flow", "flow_samples", "flow_sensitivity", "steps_for"]
 
@@ -40,7 +41,7 @@ STEP_RATE = 0.25
 MIN_STEPS = 4
 
 
-@njit(cache=True)
+@njit
 def steps_for(u0, nx, ny, length, ei):
     """Number of uniform steps for a segment of ``length`` starting with curvature u0.
 
@@ -53,7 +54,7 @@ def steps_for(u0, nx, ny, length, ei):
     return max(MIN_STEPS, k)
 
 
-@njit(cache=True)
+@njit
 def flow(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     """Integrate one segment; returns the end state (theta, x, y, u)."""
     h = length / nsteps
@@ -82,7 +83,7 @@ def flow(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     return z
 
 
-@njit(cache=True)
+@njit
 def flow_samples(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     """Like :func:`flow` but returns all ``nsteps + 1`` states, shape (nsteps + 1, 4)."""
     h = length / nsteps
@@ -114,7 +115,7 @@ def flow_samples(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     return out
 
 
-@njit(cache=True)
+@njit
 def flow_sensitivity(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     """Integrate one segment with its variational equations.
 

@@ -29,8 +29,8 @@ Parameter columns are, in order, ``PARAMS``.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from ._jit import njit
 from .rod import flow, flow_sensitivity, steps_for
 
 #: Order of the parameter columns of the Jacobian returned by :func:`residual_jacobian`.
@@ -39,7 +39,7 @@ N_PARAMS = len(PARAMS)
 _H = 1e-30  # complex-step size
 
 
-@njit(cache=True)
+@njit
 def assemble(th, px, py, um, xu, xnx, xny, t1, t2, fx, fy, rd, mu, sg1, sg2, ei, res, tens,
              chord):
     """Disk loads and the 3n boundary conditions, eqs. (3)-(5).
@@ -107,7 +107,7 @@ def assemble(th, px, py, um, xu, xnx, xny, t1, t2, fx, fy, rd, mu, sg1, sg2, ei,
             res[r + 2] = xny[i] - fsy - fy
 
 
-@njit(cache=True)
+@njit
 def residual_jacobian(x, first, s0, th0, px0, py0, fix_th, fix_px, fix_py, fix_um,
                       n, seg_len, ei, t1, t2, fx, fy, rd, mu, sg1, sg2, want_jac):
     """Residual of the (partial) shooting problem and its exact Jacobian.
