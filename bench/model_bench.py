@@ -64,7 +64,8 @@ INVERSE_TD = np.arange(9.0, 20.0 + 1e-9, 0.5)  # N
 INVERSE_SEED_TD = 8.5  # N, untimed cold solve that warm-starts the first point
 PROBE_T1 = np.arange(2.0, 20.0 + 1e-9, 2.0)  # N, configurations for stability and stiffness
 STABILITY_BASELINE_T1 = (4.0, 12.0, 20.0)  # N, a subset of PROBE_T1
-TARGET_MS = {"forward warm": 0.5, "forward cold": 10.0, "inverse warm": 1.0,
+TARGET_MS = {"forward warm": 0.5, "forward warm (predictor)": 0.5, "forward cold": 10.0,
+             "inverse warm": 1.0,
              "stability": 10.0, "stiffness": 2.0}
 TIP_ERROR_TARGET_M = 1e-8
 
@@ -124,8 +125,9 @@ def _warm_up(design: RobotDesign, frictionless: RobotDesign) -> None:
 
 
 # --------------------------------------------------------------------------- rows
-def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict]:
-    """Forward warm and cold rows; also returns the warm fast/baseline results by T1."""
+def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict, dict]:
+    """Forward warm (from x, and from the previous result) and cold rows; also returns the
+    warm fast/baseline results by T1."""
     kw = _kwargs(design)
 
     def warm_pass():
@@ -152,6 +154,23 @@ def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict]:
                 err, "m (tip)", TIP_ERROR_TARGET_M, converged,
                 f"<= {TARGET_MS['forward warm']:g} ms, err <= {TIP_ERROR_TARGET_M:g} m")
 
+    def predicted_pass():
+        # warm start from the previous *result*: its linearization predicts to first order
+        results, times, prev = [], [], None
+        for t1 in SWEEP_T1:
+            r, ms = _timed(forward_statics, design, float(t1), 0.0, x0=prev)
+            results.append(r)
+            times.append(ms)
+            prev = r
+        return results, times
+
+    pred_ms, pred_passes, pred = _median_of_medians(predicted_pass, repeats)
+    err = max(_tip_distance(r.tip, b) for r, b in zip(pred, base, strict=True))
+    converged = all(r.converged for r in pred)
+    predicted = _row("forward warm (predictor)", pred_ms, base_ms, pred_passes, len(SWEEP_T1),
+                     len(SWEEP_T1), err, "m (tip)", TIP_ERROR_TARGET_M, converged,
+                     f"<= {TARGET_MS['forward warm']:g} ms, err <= {TIP_ERROR_TARGET_M:g} m")
+
     def cold_pass():
         results, times = [], []
         for t1 in SWEEP_T1:
@@ -174,7 +193,7 @@ def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict]:
                 len(SWEEP_T1), len(subset), err, "m (tip)", TIP_ERROR_TARGET_M, converged,
                 f"<= {TARGET_MS['forward cold']:g} ms, err <= {TIP_ERROR_TARGET_M:g} m")
     by_t1 = {float(t1): (r, b) for t1, r, b in zip(SWEEP_T1, fast, base, strict=True)}
-    return warm, cold, by_t1
+    return warm, predicted, cold, by_t1
 
 
 def bench_inverse(frictionless: RobotDesign, repeats: int) -> dict:
@@ -292,8 +311,8 @@ def run(repeats: int) -> dict:
     design = preset("paper-2disk")
     frictionless = design.with_overrides(friction_coefficient=0.0)
     _warm_up(design, frictionless)
-    warm, cold, by_t1 = bench_forward(design, repeats)
-    rows = [warm, cold, bench_inverse(frictionless, repeats),
+    warm, predicted, cold, by_t1 = bench_forward(design, repeats)
+    rows = [warm, predicted, cold, bench_inverse(frictionless, repeats),
             bench_stability(design, by_t1, repeats), bench_stiffness(design, by_t1, repeats)]
     return {"machine": machine_info(), "design": "paper-2disk", "mu": design.friction_coefficient,
             "repeats": repeats, "rows": rows, "all_pass": all(r["pass"] for r in rows),
