@@ -259,7 +259,7 @@ def _hybr(fun, guess: np.ndarray):
     return root(fun, guess, method="hybr", options={"xtol": ROOT_XTOL})
 
 
-def baseline_forward(length: float, n_disks: int, r_d: float, E: float, I: float,  # noqa: N803, E741
+def baseline_forward(length: float, n_disks: int, r_d: float, E: float, I: float,  # noqa: E741
                      mu: float, t1: float, t2: float, tip_force: float = 0.0,
                      tip_angle: float = 0.0, x0: np.ndarray | None = None,
                      friction_sign: float | tuple[float, float] = 1.0) -> BaselineResult:
@@ -320,7 +320,7 @@ def baseline_forward(length: float, n_disks: int, r_d: float, E: float, I: float
     )
 
 
-def baseline_inverse(length: float, n_disks: int, r_d: float, E: float, I: float,  # noqa: N803, E741
+def baseline_inverse(length: float, n_disks: int, r_d: float, E: float, I: float,  # noqa: E741
                      mu: float, theta_d: float, total_tension: float, tip_force: float = 0.0,
                      tip_angle: float = 0.0, y0: np.ndarray | None = None,
                      friction_sign: float | tuple[float, float] = 1.0) -> InverseBaselineResult:
@@ -399,8 +399,8 @@ class StiffnessBaselineResult:
     wall_time_s: float
 
 
-def baseline_tip_stiffness(length: float, n_disks: int, r_d: float, E: float,  # noqa: N803
-                           I: float, mu: float, t1: float, t2: float,  # noqa: N803, E741
+def baseline_tip_stiffness(length: float, n_disks: int, r_d: float, E: float,
+                           I: float, mu: float, t1: float, t2: float,  # noqa: E741
                            unloaded: BaselineResult | None = None,
                            friction_sign: float | tuple[float, float] = 1.0,
                            probe_force: float = STIFFNESS_PROBE_FORCE,
@@ -482,8 +482,8 @@ def _downstream_conditions(x_star: np.ndarray, first: int, s_node: float, pose: 
     return c.ravel(), g_tip
 
 
-def baseline_stability(length: float, n_disks: int, r_d: float, E: float,  # noqa: N803
-                       I: float, mu: float, t1: float, t2: float,  # noqa: N803, E741
+def baseline_stability(length: float, n_disks: int, r_d: float, E: float,
+                       I: float, mu: float, t1: float, t2: float,  # noqa: E741
                        x: np.ndarray, tip_force: float = 0.0, tip_angle: float = 0.0,
                        friction_sign: float | tuple[float, float] = 1.0,
                        nodes_per_segment: int = STABILITY_NODES_PER_SEGMENT,

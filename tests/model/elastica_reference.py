@@ -97,7 +97,7 @@ def tip_angle_magnitude(load_parameter: float) -> float:
     )
 
 
-def cantilever_tip(P: float, L: float, EI: float) -> tuple[float, float, float]:  # noqa: N803
+def cantilever_tip(P: float, L: float, EI: float) -> tuple[float, float, float]:
     """Tip pose of a clamped-free elastica under a dead tip force ``[P, 0]`` (base frame).
 
     Parameters
