@@ -31,6 +31,7 @@ ROSDEP_TO_PIP = {
     'python3-numpy': 'numpy',
     'python3-scipy': 'scipy',
     'python3-numba': 'numba',
+    'python3-matplotlib': 'matplotlib',
     'python3-serial': 'pyserial',
     'python3-yaml': 'pyyaml',
 }

@@ -46,7 +46,7 @@ setup(
         (os.path.join('share', PACKAGE), ['package.xml']),
         *share_tree('config', 'launch'),
     ],
-    install_requires=['numpy', 'scipy', 'numba'],
+    install_requires=['numpy', 'scipy', 'numba', 'matplotlib'],
     zip_safe=False,  # numba caches compiled kernels next to the modules
     entry_points={
         'console_scripts': [
