@@ -32,6 +32,8 @@ _OVERRIDES = {
     "friction": ("friction_coefficient", "--friction"),
 }
 VARY = ("tension-1", "tension-2", "tension-both", "tip-force")
+BIFURCATION_VARY = ("tension-1", "tension-2", "tension-both", "tip-force", "disk-radius",
+                    "friction", "total-tension", "theta")
 
 
 class UsageError(Exception):
@@ -159,6 +161,29 @@ def build_parser() -> argparse.ArgumentParser:
     _add_tip(w)
     fmt = w.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true", help="CSV rows (default: a table)")
+
+    b = sub.add_parser("bifurcation", help="bifurcation diagram by continuation (+ discovery)")
+    _add_design(b)
+    b.add_argument("--vary", choices=BIFURCATION_VARY, required=True,
+                   help="continuation parameter (tension-both: T1 = T2 = value/2; "
+                        "total-tension/theta: inverse statics)")
+    b.add_argument("--range", type=_finite, nargs=2, metavar=("START", "STOP"), required=True)
+    b.add_argument("--t1", type=_nonneg, default=0.0, help="fixed T1 (N) when not varied")
+    b.add_argument("--t2", type=_nonneg, default=0.0, help="fixed T2 (N) when not varied")
+    b.add_argument("--theta", type=_finite, default=0.0, help="fixed theta_d (rad), inverse")
+    b.add_argument("--total-tension", type=_nonneg, default=0.0, help="fixed T_d (N), inverse")
+    _add_tip(b)
+    b.add_argument("--releasing", action="store_true",
+                   help="friction for releasing tendons (default: pulling)")
+    b.add_argument("--discover", action="store_true",
+                   help="find disconnected branches from the paper's 3^n 8^n initial guesses")
+    b.add_argument("--discover-at", type=_finite, nargs="+", metavar="VALUE",
+                   help="parameter values for discovery (default: 7/8 of the range)")
+    b.add_argument("--count-at", type=_finite, metavar="VALUE",
+                   help="report the configurations of the diagram at this parameter value")
+    b.add_argument("--out", default=".", help="output folder for diagram.json and diagram.png")
+    b.add_argument("--format", choices=("png", "svg"), default="png", help="plot format")
+    b.add_argument("--no-plot", action="store_true", help="write diagram.json only")
 
     d = sub.add_parser("demo", help="a short tour of the model on the paper's 2-disk robot")
     d.add_argument("--json", action="store_true", help="print one JSON object")
@@ -342,8 +367,81 @@ def _cmd_demo(args, out):
     return data
 
 
+def _cmd_bifurcation(args, out):
+    from pathlib import Path
+
+    from .diagram import build_diagram
+
+    design = _design(args)
+    a, b = args.range
+    if b <= a:
+        raise UsageError("argument --range: STOP must be > START")
+    if args.vary in ("tension-1", "tension-2", "tension-both", "tip-force",
+                     "total-tension") and a < 0:
+        raise UsageError("argument --range: tensions and force magnitudes must be >= 0")
+    if args.vary in ("total-tension", "theta") and args.discover:
+        raise UsageError("argument --discover: only for forward statics parameters")
+    folder = Path(args.out)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"argument --out: cannot create {folder}: {exc.strerror}") from None
+    show = (not args.json) and sys.stderr.isatty()
+
+    def progress(msg: str) -> None:
+        if show:
+            print(f"\r\033[K[tdcr-model bifurcation] {msg}", end="", file=sys.stderr,
+                  flush=True)
+
+    diagram = build_diagram(design, args.vary, (a, b), t1=args.t1, t2=args.t2,
+                            tip_force=args.tip_force, tip_angle=args.tip_angle,
+                            friction_sign="releasing" if args.releasing else "pulling",
+                            theta_d=args.theta, total_tension=args.total_tension,
+                            discover=args.discover, discover_at=args.discover_at,
+                            progress=progress)
+    if show:
+        print("", file=sys.stderr)
+    json_path = diagram.save(folder / "diagram.json")
+    plot_path = None
+    if not args.no_plot:
+        from .plot import plot_diagram
+
+        plot_path = plot_diagram(diagram, folder / f"diagram.{args.format}",
+                                 shapes_at=args.count_at)
+    specials = [{"kind": sp.kind, "parameter": sp.parameter, "theta_tip": sp.theta_tip,
+                 "multiplicity": sp.multiplicity, "branch": sp.branch}
+                for sp in diagram.special_points]
+    data = {"vary": args.vary, "range": [a, b], "branches": len(diagram.branches),
+            "special_points": specials, "json": str(json_path),
+            "plot": None if plot_path is None else str(plot_path),
+            "wall_time_s": diagram.wall_time_s,
+            "branch_ends": [list(br.end_reasons) for br in diagram.branches]}
+    if args.count_at is not None:
+        cfgs = diagram.configurations_at(args.count_at)
+        data["configurations"] = {"at": args.count_at, "count": len(cfgs),
+                                  "stable": sum(1 for c in cfgs if c.stable),
+                                  "theta_tip": [c.theta_tip for c in cfgs],
+                                  "is_stable": [c.stable for c in cfgs]}
+    if args.json:
+        return data
+    out.append(f"{len(diagram.branches)} branches in {diagram.wall_time_s:.2f} s; "
+               f"wrote {json_path}" + (f" and {plot_path}" if plot_path else ""))
+    for k, br in enumerate(diagram.branches):
+        out.append(f"  branch {k:2d}: {len(br.parameter):4d} points, {br.origin}; ends: "
+                   f"{br.end_reasons[0]} / {br.end_reasons[1]}")
+    for sp in specials:
+        mult = f" (multiplicity {sp['multiplicity']})" if sp["multiplicity"] > 1 else ""
+        out.append(f"  {sp['kind']} at {sp['parameter']:.8g}{mult}, theta(L) = "
+                   f"{sp['theta_tip']:+.4f} rad, branch {sp['branch']}")
+    if "configurations" in data:
+        c = data["configurations"]
+        out.append(f"  at {c['at']:g}: {c['count']} configurations, {c['stable']} stable")
+    return data
+
+
 _COMMANDS = {"forward": _cmd_forward, "inverse": _cmd_inverse, "critical-force": _cmd_critical,
-             "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "demo": _cmd_demo}
+             "stiffness": _cmd_stiffness, "sweep": _cmd_sweep, "demo": _cmd_demo,
+             "bifurcation": _cmd_bifurcation}
 
 
 def _jsonable(obj):
