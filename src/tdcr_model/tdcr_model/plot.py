@@ -54,11 +54,17 @@ def plot_diagram(diagram: BifurcationDiagram, path, shapes_at: float | None = No
         for k in range(len(lam) - 1):
             st = br.stable[k] if br.stable[k] == br.stable[k + 1] else None
             ax.plot(lam[k:k + 2], th[k:k + 2], color=_color(st), lw=1.5)
+    labelled: list[tuple[float, float]] = []
     for sp in diagram.special_points:
         ax.plot(sp.parameter, sp.theta_tip, marker="*", color="red", ms=12, mec="k", mew=0.5)
+        key = (round(sp.parameter, 3), round(sp.theta_tip, 3))
+        if key in labelled:  # the same point reached from several branches: label it once
+            continue
         label = sp.kind if sp.multiplicity == 1 else f"{sp.kind} (x{sp.multiplicity})"
         ax.annotate(f"{label} {sp.parameter:.4g}", (sp.parameter, sp.theta_tip),
-                    textcoords="offset points", xytext=(5, 5), fontsize=8)
+                    textcoords="offset points", xytext=(5, 5 + 11 * len(labelled)),
+                    fontsize=8)
+        labelled.append(key)
     if shapes_at is not None:
         ax.axvline(shapes_at, color="0.6", ls="--", lw=0.8)
     ax.set_xlabel(PARAMETER_LABELS.get(diagram.vary, diagram.vary))
