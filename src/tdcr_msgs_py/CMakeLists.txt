@@ -8,9 +8,21 @@ project(tdcr_msgs_py)
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Configuration.msg"
   "msg/RobotDesign.msg"
+  "msg/SofteningCommand.msg"
+  "msg/SofteningState.msg"
+  "msg/StabilityMargin.msg"
+  "srv/ForwardStatics.srv"
+  "srv/InverseStatics.srv"
+  "srv/SetSofteningCommand.srv"
+  "srv/Stability.srv"
+  "srv/TipStiffness.srv"
+  DEPENDENCIES std_msgs geometry_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -1,0 +1,11 @@
+# State of the softening node.
+
+std_msgs/Header header
+SofteningCommand command                # the command in force (the last accepted one)
+bool active                             # setpoints are being published
+float64 tension_1                       # N, current setpoint of tendon 1
+float64 tension_2                       # N, current setpoint of tendon 2
+float64 total_tension                   # N, T_d of the setpoints
+float64 predicted_stiffness             # N/m, model stiffness along the command's direction
+float64 stability_margin                # N, T_BP - T_d
+string message                          # why the last command was rejected, or "ok"
