@@ -127,9 +127,10 @@ def _console_scripts():
                 yield pytest.param(ep, id=f'{name}:{ep.name}')
 
 
-def test_tdcr_model_declares_its_cli():
+def test_tdcr_model_declares_its_cli_and_node():
     eps = metadata.distribution('tdcr_model').entry_points
-    assert [(ep.name, ep.value) for ep in eps if ep.group == 'console_scripts'] == [
+    assert sorted((ep.name, ep.value) for ep in eps if ep.group == 'console_scripts') == [
+        ('model_node', 'tdcr_model.nodes.model_node:main'),
         ('tdcr-model', 'tdcr_model.cli:main'),
     ]
 

@@ -51,6 +51,7 @@ setup(
     entry_points={
         'console_scripts': [
             'tdcr-model = tdcr_model.cli:main',
+            'model_node = tdcr_model.nodes.model_node:main',
         ],
     },
 )

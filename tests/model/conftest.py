@@ -50,7 +50,13 @@ def two_disk_frictionless():
     return preset("paper-2disk").with_overrides(friction_coefficient=0.0)
 
 
-def baseline_kwargs(design) -> dict:
-    return {"length": design.length_m, "n_disks": design.num_disks,
-            "r_d": design.hole_distance_m, "E": design.youngs_modulus_pa,
-            "I": design.second_moment_m4, "mu": design.friction_coefficient}
+@pytest.fixture(scope="session")
+def baseline_kwargs():
+    """The baseline solver's design arguments for a RobotDesign."""
+
+    def convert(design) -> dict:
+        return {"length": design.length_m, "n_disks": design.num_disks,
+                "r_d": design.hole_distance_m, "E": design.youngs_modulus_pa,
+                "I": design.second_moment_m4, "mu": design.friction_coefficient}
+
+    return convert

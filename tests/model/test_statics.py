@@ -12,7 +12,6 @@ import time
 
 import numpy as np
 import pytest
-from conftest import baseline_kwargs
 
 from tdcr_model.statics import (
     TipForce,
@@ -97,7 +96,8 @@ def test_compressive_tip_force_convention(one_disk):
     ("two_disk", 6.0, 3.0, 0.5, -math.pi / 8),
     ("two_disk_frictionless", 2.0, 9.0, 1.0, 2.0),
 ])
-def test_forward_matches_the_paper_style_baseline(request, baseline, name, t1, t2, force, angle):
+def test_forward_matches_the_paper_style_baseline(request, baseline, baseline_kwargs, name, t1,
+                                                  t2, force, angle):
     design = request.getfixturevalue(name)
     r = forward_statics(design, t1, t2, TipForce(force, angle))
     sign = 1.0 if t1 >= t2 else -1.0  # what 'pulling' resolves to
@@ -110,7 +110,7 @@ def test_forward_matches_the_paper_style_baseline(request, baseline, name, t1, t
     np.testing.assert_allclose(r.x, b.x, atol=1e-6)
 
 
-def test_inverse_matches_the_baseline(baseline, two_disk_frictionless):
+def test_inverse_matches_the_baseline(baseline, baseline_kwargs, two_disk_frictionless):
     d = two_disk_frictionless
     r = inverse_statics(d, -math.pi / 4, 13.0)
     b = baseline.baseline_inverse(**baseline_kwargs(d), theta_d=-math.pi / 4, total_tension=13.0)
