@@ -36,7 +36,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -466,7 +466,10 @@ def _tensions_from_joint_state(msg: JointState) -> tuple[float, float]:
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = ModelNode()
-    executor = MultiThreadedExecutor(num_threads=2)
+    # single-threaded: rclpy's multi-threaded executor added ~0.4 ms to every service round
+    # trip here (bench/service_bench.py); a prediction (~2 ms with the stability criterion)
+    # and a request simply take turns
+    executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()
