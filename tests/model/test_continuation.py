@@ -193,3 +193,19 @@ def test_tip_force_parameter_derivative_is_consistent(one_disk):
     h = 1e-6
     fd = (problem.residual(x, 1.0 + h) - problem.residual(x, 1.0 - h)) / (2 * h)
     np.testing.assert_allclose(r_lam, fd, rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize(("vary", "lo", "hi"), [("disk-radius", 0.008, 0.02),
+                                              ("friction", 0.0, 0.3)])
+def test_design_parameter_continuation_matches_forward_statics(two_disk, vary, lo, hi):
+    problem = ForwardProblem(two_disk, vary, t1=8.0, t2=1.0, friction_sign=1.0)
+    start_design = two_disk.with_overrides(**({"hole_distance_m": lo} if vary == "disk-radius"
+                                              else {"friction_coefficient": lo}))
+    start = forward_statics(start_design, 8.0, 1.0, friction_sign=1.0)
+    run = continue_branch(problem, start.x, lo, +1.0, (lo, hi))
+    assert run.end_reason == "parameter bound"
+    assert run.points[-1].lam == pytest.approx(hi, abs=1e-12)
+    for pt in run.points[:: max(1, len(run.points) // 4)]:
+        d = problem.design_at(pt.lam)
+        ref = forward_statics(d, 8.0, 1.0, friction_sign=1.0)
+        np.testing.assert_allclose(pt.y, ref.x, atol=1e-7)
