@@ -56,6 +56,15 @@ def _chord_vectors(design: RobotDesign, x: np.ndarray, rd: float) -> np.ndarray:
 class _Base:
     design: RobotDesign
     stability_nodes: int = 20
+    boundary_name = "negative tension"
+
+    def stop_reason(self, previous: dict | None, current: dict) -> str | None:
+        return self._collision(previous, current)
+
+    def boundary(self, monitor) -> float:
+        """>= 0 while both tensions are >= 0 (the continuation ends where it crosses 0)."""
+        t1, t2 = monitor["tensions"]
+        return min(t1, t2) + TENSION_TOL * max(1.0, t1 + t2)
 
     def _collision(self, previous: dict | None, current: dict) -> str | None:
         ell = self.design.segment_length_m
@@ -154,16 +163,6 @@ class ForwardProblem(_Base):
                 "tensions": (t1, t2), "segment_tensions": tens,
                 "chords": _chord_vectors(self.design, y, rd)}
 
-    boundary_name = "negative tension"
-
-    def stop_reason(self, previous, current):
-        return self._collision(previous, current)
-
-    def boundary(self, monitor) -> float:
-        """>= 0 while both tensions are >= 0 (the continuation ends where it crosses 0)."""
-        t1, t2 = monitor["tensions"]
-        return min(t1, t2) + TENSION_TOL * max(1.0, t1 + t2)
-
     def stable(self, y, lam):
         (t1, t2, fx, fy, _, _), _ = self.loads(lam)
         return stability(self.design_at(lam), x=y, t1=t1, t2=t2,
@@ -230,16 +229,6 @@ class InverseProblem(_Base):
         return {"theta_tip": float(tip[0]), "tip_x": float(tip[1]), "tip_y": float(tip[2]),
                 "tensions": (float(y[n3]), float(y[n3 + 1])), "segment_tensions": tens,
                 "chords": _chord_vectors(self.design, y[:n3], self.design.hole_distance_m)}
-
-    boundary_name = "negative tension"
-
-    def stop_reason(self, previous, current):
-        return self._collision(previous, current)
-
-    def boundary(self, monitor) -> float:
-        """>= 0 while both tensions are >= 0 (the continuation ends where it crosses 0)."""
-        t1, t2 = monitor["tensions"]
-        return min(t1, t2) + TENSION_TOL * max(1.0, t1 + t2)
 
     def stable(self, y, lam):
         n3 = self.size - 2

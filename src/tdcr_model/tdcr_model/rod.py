@@ -55,31 +55,38 @@ def steps_for(u0, nx, ny, length, ei):
 
 
 @njit
+def _step(z, nx, ny, iei, h, k, t):
+    """One DOP853 step of the rod equations, in place on z = [theta, x, y, u]."""
+    for st in range(_NS):
+        for q in range(4):
+            t[q] = z[q]
+        for j in range(st):
+            coef = h * _A[st, j]
+            if coef != 0.0:
+                for q in range(4):
+                    t[q] += coef * k[j, q]
+        c = math.cos(t[0])
+        s = math.sin(t[0])
+        k[st, 0] = t[3]                      # theta' = u
+        k[st, 1] = -s                        # p' = y_b = [-sin, cos], eq. (1)
+        k[st, 2] = c
+        k[st, 3] = (nx * c + ny * s) * iei   # EI u' = n . x_b
+    for st in range(_NS):
+        coef = h * _B[st]
+        if coef != 0.0:
+            for q in range(4):
+                z[q] += coef * k[st, q]
+
+
+@njit
 def flow(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     """Integrate one segment; returns the end state (theta, x, y, u)."""
     h = length / nsteps
-    iei = 1.0 / ei
     z = np.array([theta0, x0, y0, u0])
     k = np.zeros((_NS, 4))
     t = np.zeros(4)
     for _ in range(nsteps):
-        for st in range(_NS):
-            for q in range(4):
-                acc = z[q]
-                for j in range(st):
-                    acc += h * _A[st, j] * k[j, q]
-                t[q] = acc
-            c = math.cos(t[0])
-            s = math.sin(t[0])
-            k[st, 0] = t[3]
-            k[st, 1] = -s
-            k[st, 2] = c
-            k[st, 3] = (nx * c + ny * s) * iei
-        for q in range(4):
-            acc = 0.0
-            for st in range(_NS):
-                acc += _B[st] * k[st, q]
-            z[q] += h * acc
+        _step(z, nx, ny, 1.0 / ei, h, k, t)
     return z
 
 
@@ -87,30 +94,13 @@ def flow(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
 def flow_samples(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     """Like :func:`flow` but returns all ``nsteps + 1`` states, shape (nsteps + 1, 4)."""
     h = length / nsteps
-    iei = 1.0 / ei
     out = np.empty((nsteps + 1, 4))
     z = np.array([theta0, x0, y0, u0])
     out[0] = z
     k = np.zeros((_NS, 4))
     t = np.zeros(4)
     for step in range(nsteps):
-        for st in range(_NS):
-            for q in range(4):
-                acc = z[q]
-                for j in range(st):
-                    acc += h * _A[st, j] * k[j, q]
-                t[q] = acc
-            c = math.cos(t[0])
-            s = math.sin(t[0])
-            k[st, 0] = t[3]
-            k[st, 1] = -s
-            k[st, 2] = c
-            k[st, 3] = (nx * c + ny * s) * iei
-        for q in range(4):
-            acc = 0.0
-            for st in range(_NS):
-                acc += _B[st] * k[st, q]
-            z[q] += h * acc
+        _step(z, nx, ny, 1.0 / ei, h, k, t)
         out[step + 1] = z
     return out
 

@@ -49,7 +49,7 @@ from .. import ros_convert as conv
 from ..critical import critical_tension
 from ..design import PRESETS, RobotDesign
 from ..stability import euler_critical_tension, stability
-from ..statics import forward_statics, inverse_statics
+from ..statics import TipForce, forward_statics, inverse_statics
 from ..stiffness import MODES, tip_stiffness, tip_stiffness_at
 
 TENDON_NAMES = ("tendon_1", "tendon_2")
@@ -120,7 +120,6 @@ class ModelNode(Node):
                           callback_group=self._prediction_group)
 
         self._pending: tuple[float, float, object] | None = None
-        self._last_prediction = None
         self._service_warm: dict = {}
         self._stats = {"predictions": 0, "prediction_failures": 0, "requests": 0,
                        "request_failures": 0, "rejected_measurements": 0,
@@ -179,7 +178,6 @@ class ModelNode(Node):
             except (ValueError, TypeError) as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
             self.design = new
-            self._last_prediction = None
             self._service_warm.clear()
         return SetParametersResult(successful=True)
 
@@ -207,9 +205,22 @@ class ModelNode(Node):
             self._stats["request_failures"] += 1
         return response
 
-    def _warm(self, design, key):
-        prev = self._service_warm.get(key)
-        return prev if prev is not None and prev.design == design else None
+    def _solve_forward(self, design, t1, t2, tip=None, friction="pulling", samples=20, x0=None,
+                       cache="forward"):
+        """Forward statics warm-started from ``x0`` or the last result in ``cache`` (same
+        design), with a cold start as the fallback; a converged result refreshes the cache."""
+        tip = tip or TipForce()
+        if x0 is None:
+            prev = self._service_warm.get(cache)
+            x0 = prev if prev is not None and prev.design == design else None
+        r = forward_statics(design, t1, t2, tip, x0=x0, friction_sign=friction,
+                            samples_per_segment=samples)
+        if not r.converged and x0 is not None:
+            r = forward_statics(design, t1, t2, tip, friction_sign=friction,
+                                samples_per_segment=samples)
+        if r.converged:
+            self._service_warm[cache] = r
+        return r
 
     def _on_forward(self, req, response):
         return self._serve(response, self._forward, req)
@@ -227,19 +238,12 @@ class ModelNode(Node):
             if x0.shape != (3 * design.num_disks,) or not np.all(np.isfinite(x0)):
                 raise RequestError(f"warm_start must hold {3 * design.num_disks} finite "
                                    f"values, got {x0.shape[0]}")
-        else:
-            x0 = self._warm(design, "forward")
-        r = forward_statics(design, t1, t2, tip, x0=x0, friction_sign=friction,
-                            samples_per_segment=samples)
-        if not r.converged and x0 is not None:
-            r = forward_statics(design, t1, t2, tip, friction_sign=friction,
-                                samples_per_segment=samples)
+        r = self._solve_forward(design, t1, t2, tip, friction, samples, x0)
         response.solve_time_s = r.wall_time_s
         if not r.converged:
             response.success = False
             response.message = f"forward statics did not converge: {r.message}"
             return
-        self._service_warm["forward"] = r
         stable = stability(design, r).stable if req.evaluate_stability else None
         response.configuration = conv.configuration_to_msg(
             r, self.get_clock().now().to_msg(), self.frame_id, stable)
@@ -296,15 +300,11 @@ class ModelNode(Node):
             signs = (1.0, 1.0) if (friction == "pulling") == (t1 >= t2) else (-1.0, -1.0)
             st = stability(design, x=x, t1=t1, t2=t2, tip_force=tip, friction_sign=signs)
         else:
-            r = forward_statics(design, t1, t2, tip, x0=self._warm(design, "forward"),
-                                friction_sign=friction)
-            if not r.converged:
-                r = forward_statics(design, t1, t2, tip, friction_sign=friction)
+            r = self._solve_forward(design, t1, t2, tip, friction)
             if not r.converged:
                 response.success = False
                 response.message = f"forward statics did not converge: {r.message}"
                 return
-            self._service_warm["forward"] = r
             st = stability(design, r)
         # the critical force under the axial part of the tip force (positive = compressive)
         crit = critical_tension(design, axial_tip_force=-tip.vector[1])
@@ -336,15 +336,11 @@ class ModelNode(Node):
         else:
             t1 = _tension("tension_1", req.tension_1)
             t2 = _tension("tension_2", req.tension_2)
-            r = forward_statics(design, t1, t2, x0=self._warm(design, "forward"),
-                                friction_sign=friction)
-            if not r.converged:
-                r = forward_statics(design, t1, t2, friction_sign=friction)
+            r = self._solve_forward(design, t1, t2, friction=friction)
             if not r.converged:
                 response.success = False
                 response.message = f"forward statics did not converge: {r.message}"
                 return
-            self._service_warm["forward"] = r
             k = tip_stiffness(design, r, mode)
         if not k.ok:
             response.success = False
@@ -382,13 +378,8 @@ class ModelNode(Node):
         design = self.design
         friction = self.get_parameter("friction").value
         samples = self.get_parameter("prediction.samples_per_segment").value
-        prev = self._last_prediction
-        x0 = prev if prev is not None and prev.design == design else None
-        r = forward_statics(design, t1, t2, x0=x0, friction_sign=friction,
-                            samples_per_segment=samples)
-        if not r.converged and x0 is not None:
-            r = forward_statics(design, t1, t2, friction_sign=friction,
-                                samples_per_segment=samples)
+        r = self._solve_forward(design, t1, t2, friction=friction, samples=samples,
+                                cache="prediction")
         self._stats["predictions"] += 1
         self._stats["last_residual"] = r.residual
         self._stats["last_solve_ms"] = r.wall_time_s * 1e3
@@ -400,7 +391,6 @@ class ModelNode(Node):
             self._pub_margin.publish(conv.stability_margin_msg(header, t1, t2, t_bp, False,
                                                                False))
             return
-        self._last_prediction = r
         stable = stability(design, r).stable \
             if self.get_parameter("prediction.evaluate_stability").value else False
         self._pub_path.publish(conv.path_from_result(r, header))
