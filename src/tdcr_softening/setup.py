@@ -49,6 +49,8 @@ setup(
     install_requires=['tdcr_model', 'numpy', 'scipy', 'pyyaml'],
     zip_safe=True,
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'softening_node = tdcr_softening.nodes.softening_node:main',
+        ],
     },
 )

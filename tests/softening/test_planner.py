@@ -1,0 +1,110 @@
+"""The softening planner: K(T_d) curve, command -> setpoints, feasibility, ramps (Sec. V)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tdcr_model.design import preset
+from tdcr_model.stability import euler_critical_tension
+from tdcr_model.statics import forward_statics, minimum_total_tension
+from tdcr_model.stiffness import tip_stiffness_at
+from tdcr_softening.planner import (
+    SetpointRamp,
+    SofteningCommand,
+    directional_stiffness,
+    plan,
+    stiffness_curve,
+)
+
+THETA = -math.pi / 4
+
+
+@pytest.fixture(scope="module")
+def design():
+    return preset("paper-2disk").with_overrides(friction_coefficient=0.0)
+
+
+@pytest.fixture(scope="module")
+def curve(design):
+    return stiffness_curve(design, THETA)
+
+
+def test_curve_spans_min_feasible_to_the_margin_and_falls(curve, design):
+    assert curve.t_min == pytest.approx(minimum_total_tension(design, THETA).total_tension)
+    assert curve.t_max == pytest.approx(0.95 * euler_critical_tension(design), rel=1e-9)
+    kyy = curve.stiffness(math.pi / 2)
+    assert np.all(np.diff(kyy) < 0)  # Fig. 16c: K falls with T_d
+    # the paper's model values on the curve (Fig. 16c)
+    assert np.interp(13.0, curve.total_tension, kyy) == pytest.approx(9.41, rel=0.05)
+    assert np.interp(17.0, curve.total_tension, kyy) == pytest.approx(5.74, rel=0.05)
+
+
+def test_plan_hits_the_commanded_stiffness(curve, design):
+    p = plan(curve, SofteningCommand(THETA, stiffness=10.0, direction_rad=math.pi / 2))
+    assert p.ok, p.message
+    assert p.t1 + p.t2 == pytest.approx(p.total_tension, abs=1e-9)
+    # independent check: the core's stiffness at those tensions
+    k = tip_stiffness_at(design, t1=p.t1, t2=p.t2)
+    assert k.kyy == pytest.approx(10.0, rel=1e-3)
+    assert forward_statics(design, p.t1, p.t2).tip.theta == pytest.approx(THETA, abs=1e-8)
+    assert p.stability_margin == pytest.approx(euler_critical_tension(design) - p.total_tension)
+
+
+def test_directional_stiffness_matches_the_axes(design):
+    k = tip_stiffness_at(design, t1=9.0, t2=3.0)
+    assert directional_stiffness(k.compliance, 0.0) == pytest.approx(k.kxx)
+    assert directional_stiffness(k.compliance, math.pi / 2) == pytest.approx(k.kyy)
+
+
+def test_infeasible_commands_give_the_achievable_range(curve):
+    p = plan(curve, SofteningCommand(THETA, stiffness=50.0))
+    assert not p.ok
+    lo, hi = curve.achievable(math.pi / 2)
+    assert f"[{lo:.4g}, {hi:.4g}]" in p.message and "achievable" in p.message
+    assert not plan(curve, SofteningCommand(THETA, total_tension=30.0)).ok
+    assert not plan(curve, SofteningCommand(THETA, total_tension=5.0)).ok
+    assert plan(curve, SofteningCommand(THETA, total_tension=15.0)).ok
+
+
+def test_unreachable_angle_is_rejected(design):
+    # theta_d = -pi/4 needs T_d >= 8.88 N: beyond a limit of 0.3 T_BP = 6.6 N
+    c = stiffness_curve(design, THETA, margin=0.3)
+    assert c.total_tension.size == 0
+    p = plan(c, SofteningCommand(THETA, stiffness=5.0))
+    assert not p.ok and "infeasible" in p.message and "stability limit" in p.message
+
+
+@pytest.mark.parametrize("bad", [dict(stiffness=-1.0), dict(stiffness=math.nan),
+                                 dict(total_tension=-2.0), dict()])
+def test_bad_commands(bad):
+    with pytest.raises(ValueError):
+        SofteningCommand(THETA, **bad)
+
+
+def test_ramp_respects_the_rate_and_never_crosses_the_limit(curve, design):
+    a = plan(curve, SofteningCommand(THETA, total_tension=10.0))
+    b = plan(curve, SofteningCommand(THETA, total_tension=20.0))
+    rate, dt = 4.0, 0.05
+    ramp = SetpointRamp(design, (THETA, a.total_tension, a.t1, a.t2), b, rate)
+    sp = [ramp.setpoint]
+    while not ramp.done:
+        sp.append(ramp.advance(dt))
+        assert len(sp) < 10000
+    sp = np.array(sp)
+    assert np.max(np.abs(np.diff(sp, axis=0))) <= rate * dt * (1 + 1e-9)
+    assert np.max(sp.sum(axis=1)) <= 20.0 + 1e-9 < 0.95 * euler_critical_tension(design)
+    assert sp[-1] == pytest.approx([b.t1, b.t2], abs=1e-12)
+    # every setpoint pair is an equilibrium near theta_d (inverse statics along the path)
+    for t1, t2 in sp[:: max(1, len(sp) // 8)]:
+        assert forward_statics(design, t1, t2).tip.theta == pytest.approx(THETA, abs=2e-2)
+
+
+def test_ramp_from_rest_stays_feasible(curve, design):
+    target = plan(curve, SofteningCommand(THETA, stiffness=10.0))
+    ramp = SetpointRamp(design, (0.0, 0.0, 0.0, 0.0), target, 5.0)
+    while not ramp.done:
+        t1, t2 = ramp.advance(0.05)
+        assert t1 >= -1e-9 and t2 >= -1e-9
