@@ -46,10 +46,12 @@ setup(
         (os.path.join('share', PACKAGE), ['package.xml']),
         *share_tree('config', 'launch'),
     ],
-    install_requires=['tdcr_model', 'numpy', 'scipy', 'pyyaml'],
+    install_requires=['tdcr_model', 'numpy', 'scipy', 'pyyaml', 'rosbags'],
     zip_safe=True,
     entry_points={
         'console_scripts': [
+            'tdcr_record = tdcr_softening.nodes.recorder_node:main',
+            'tdcr_replay = tdcr_softening.nodes.replay_node:main',
             'softening_node = tdcr_softening.nodes.softening_node:main',
             'tdcr = tdcr_softening.ros.tdcr_cli:main',
         ],
