@@ -16,6 +16,7 @@ VENV="$(realpath -m "${TDCR_VENV:-$ROOT/.venv}")"
 # shellcheck source=scripts/venv_env.sh
 source scripts/venv_env.sh
 scripts/setup_venv.sh
+scripts/system_deps.sh
 
 export ROS_DOMAIN_ID="$((100 + RANDOM % 100))"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST

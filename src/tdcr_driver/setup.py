@@ -44,11 +44,13 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [os.path.join('resource', PACKAGE)]),
         (os.path.join('share', PACKAGE), ['package.xml']),
-        *share_tree('config', 'launch'),
+        *share_tree('config', 'launch', 'doc', 'firmware'),
     ],
     install_requires=['numpy', 'pyserial', 'pyyaml'],
     zip_safe=True,
     entry_points={
-        'console_scripts': [],
+        'console_scripts': [
+            'driver_node = tdcr_driver.nodes.driver_node:main',
+        ],
     },
 )

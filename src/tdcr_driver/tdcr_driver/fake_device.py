@@ -1,0 +1,511 @@
+"""Fakes of the rig's devices for tests: an Arduino speaking the real protocol over a
+pseudo-terminal, a PMX amplifier on 127.0.0.1, and a tendon plant that both measure.
+
+The driver code runs unchanged against them: it opens :attr:`FakeArduino.port` (a stable
+symlink to the current pty, like ``/dev/serial/by-id/...``) with ``serial_for_url`` and
+``socket://127.0.0.1:<port>`` for the PMX. The fake firmware mirrors the sketch: it resets
+when the port is opened (the Uno's DTR reset, with a boot delay), says HELLO, applies motor
+commands, releases both motors when no valid command arrived for the watchdog time, sends ADC
+frames every sample period and STATUS every 100 ms and on a change of its flags.
+
+Faults to inject: :meth:`FakeArduino.disappear` / :meth:`FakeArduino.reappear` (USB unplug and
+replug), :meth:`FakeArduino.inject_garbage`, :meth:`FakeArduino.corrupt_next_frames`,
+``silent`` (stop answering) and ``delay_s`` (late frames); the PMX server can stop answering
+or drop its connections.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import random
+import select
+import socket
+import tempfile
+import threading
+import time
+import tty
+from dataclasses import dataclass
+
+from . import protocol as p
+
+_log = logging.getLogger(__name__)
+
+FIRMWARE_VERSION = (0, 1, 0)
+STATUS_PERIOD_S = 0.1
+
+
+# ---------------------------------------------------------------------------------- plant
+@dataclass
+class PlantParameters:
+    """A geared DC motor winding the tendon on a pulley against a linear spring (the tendon
+    plus the robot), quasi-static in the motor: ``ω = ω0 (d - T r / τ_stall)``, so the stall
+    tension at full duty is ``τ_stall / r``. Released (coasting) motors are back-driven by the
+    spring through the gearbox at ``backdrive`` times that speed."""
+
+    pulley_radius_m: float = 0.01
+    stall_torque_nm: float = 0.5           # 50 N stall tension at full duty
+    no_load_speed_rad_s: float = 10.0
+    spring_n_per_m: float = 2000.0         # time constant 50/(k r ω0) = 0.25 s
+    backdrive: float = 0.3
+    noise_n: float = 0.05                  # standard deviation of the measured tension
+    adc_offset_counts: float = 102.0       # what the ADC reads at 0 N
+    adc_counts_per_n: float = 18.0         # 50 N -> 1002 counts
+
+
+class FakeTendonPlant:
+    """Two tendons (thread-safe): duties in, tensions (N) out."""
+
+    def __init__(self, params: PlantParameters | None = None, seed: int = 0):
+        self.params = params or PlantParameters()
+        self._stretch_m = [0.0, 0.0]
+        self._rng = random.Random(seed)
+        self._lock = threading.Lock()
+
+    def step(self, dt_s: float, duties: tuple[float, float]) -> None:
+        """Advance ``dt_s``; duties in [-1, 1], 0 = released (coasting)."""
+        q = self.params
+        with self._lock:
+            for k, d in enumerate(duties):
+                t = q.spring_n_per_m * max(0.0, self._stretch_m[k])
+                load = t * q.pulley_radius_m / q.stall_torque_nm
+                if d == 0.0:
+                    omega = -q.backdrive * q.no_load_speed_rad_s * load
+                else:
+                    omega = q.no_load_speed_rad_s * (d - load)
+                # the tendon goes slack rather than pushing: stretch >= a little below 0
+                self._stretch_m[k] = max(-0.002, self._stretch_m[k]
+                                         + q.pulley_radius_m * omega * dt_s)
+
+    def tensions_n(self) -> tuple[float, float]:
+        """The true tensions (N)."""
+        with self._lock:
+            return tuple(self.params.spring_n_per_m * max(0.0, s) for s in self._stretch_m)
+
+    def measured_n(self) -> tuple[float, float]:
+        """Tensions with the sensor's noise (N)."""
+        noise = self.params.noise_n
+        with self._lock:
+            rng = self._rng
+            return tuple(self.params.spring_n_per_m * max(0.0, s) + rng.gauss(0.0, noise)
+                         for s in self._stretch_m)
+
+    def adc_counts(self) -> tuple[int, int]:
+        """What the Arduino's ADC reads from the amplifier's analog outputs."""
+        q = self.params
+        return tuple(int(min(p.ADC_MAX, max(0, round(q.adc_offset_counts
+                                                     + q.adc_counts_per_n * t))))
+                     for t in self.measured_n())
+
+    def set_tensions_n(self, t1: float, t2: float) -> None:
+        """Force a state (tests: an over-limit tension)."""
+        with self._lock:
+            self._stretch_m = [t1 / self.params.spring_n_per_m, t2 / self.params.spring_n_per_m]
+
+
+# ---------------------------------------------------------------------------------- Arduino
+@dataclass(frozen=True)
+class DutyChange:
+    time_s: float          # time.monotonic()
+    duty_1: int
+    duty_2: int
+    reason: str            # "command", "release", "watchdog", "reset", "unplugged"
+
+
+class FakeArduino:
+    """The Uno + motor shield + firmware, on a pty, in a thread.
+
+    Parameters
+    ----------
+    plant : FakeTendonPlant
+        What the motors drive and the ADC reads.
+    reset_delay_s : float
+        Time from the port being opened to the firmware's HELLO (the bootloader's wait).
+    watchdog_ms, sample_period_ms : int
+        The firmware's defaults until CONFIGURE.
+    directory : str, optional
+        Where the port symlink lives (default: a new temporary directory).
+    """
+
+    def __init__(self, plant: FakeTendonPlant | None = None, reset_delay_s: float = 0.3,
+                 watchdog_ms: int = 200, sample_period_ms: int = 10,
+                 directory: str | None = None, seed: int = 1):
+        self.plant = plant or FakeTendonPlant()
+        self.reset_delay_s = reset_delay_s
+        self.default_watchdog_ms = watchdog_ms
+        self.default_sample_period_ms = sample_period_ms
+        self._dir = directory or tempfile.mkdtemp(prefix="tdcr-fake-")
+        self.port = os.path.join(self._dir, "ttyFAKE0")
+        self._rng = random.Random(seed)
+        self._lock = threading.RLock()
+        self._master: int | None = None
+        self._port_open = False
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        # fault injection (set from any thread)
+        self.silent = False           # stop transmitting (input still processed)
+        self.deaf = False             # ignore everything received
+        self.delay_s = 0.0            # extra latency of every outgoing frame
+        self._corrupt = 0
+        self._garbage = bytearray()
+        # observable state
+        self.duty_history: list[DutyChange] = []
+        self.received: list[p.Message] = []
+        self.resets = 0
+        self.frames_sent = 0
+        self.last_command_time_s = -1.0   # time.monotonic() of the last valid command
+        self._reset_firmware(time.monotonic(), record=False)
+
+    # ------------------------------------------------------------------ control
+    def start(self) -> FakeArduino:
+        self._plug()
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="fake-arduino", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+        self._unplug()
+
+    def disappear(self) -> None:
+        """USB unplug: the port vanishes, the board loses power (motors stop)."""
+        self._unplug()
+        with self._lock:
+            self._set_duties(0, 0, "unplugged")
+
+    def reappear(self) -> None:
+        """USB replug: a new pty behind the same port path; the board boots on open."""
+        with self._lock:
+            self._reset_firmware(time.monotonic())
+        self._plug()
+
+    @property
+    def present(self) -> bool:
+        return self._master is not None
+
+    @property
+    def port_open(self) -> bool:
+        """Whether the fake has seen the host open the port (a close and reopen within its
+        ~1 ms poll goes unseen: no reset then, unlike the Uno's DTR)."""
+        return self._port_open
+
+    def inject_garbage(self, data: bytes) -> None:
+        """Send these bytes before the next frame."""
+        with self._lock:
+            self._garbage += data
+
+    def corrupt_next_frames(self, count: int) -> None:
+        """Flip one byte in each of the next ``count`` outgoing frames."""
+        with self._lock:
+            self._corrupt += count
+
+    @property
+    def applied_duties(self) -> tuple[int, int]:
+        return self._duty
+
+    @property
+    def status_flags(self) -> p.StatusFlag:
+        return self._flags
+
+    @property
+    def crc_errors(self) -> int:
+        """Rejected frames, counted as the sketch does: CRC mismatches and bad headers."""
+        stats = self._decoder.stats
+        return stats.crc_errors + stats.bad_headers
+
+    @property
+    def watchdog_trips(self) -> int:
+        return self._watchdog_trips
+
+    def history_since(self, t_s: float) -> list[DutyChange]:
+        with self._lock:
+            return [c for c in self.duty_history if c.time_s >= t_s]
+
+    # ------------------------------------------------------------------ pty
+    def _plug(self) -> None:
+        with self._lock:
+            if self._master is not None:
+                return
+            master, slave = os.openpty()
+            tty.setraw(slave)  # raw line discipline from the start: no echo, no CR/LF mapping
+            name = os.ttyname(slave)
+            os.close(slave)    # only the driver holds the slave: POLLHUP <=> port closed
+            self._master = master
+            self._port_open = False
+            tmp = self.port + ".new"
+            if os.path.lexists(tmp):
+                os.unlink(tmp)
+            os.symlink(name, tmp)
+            os.replace(tmp, self.port)
+
+    def _unplug(self) -> None:
+        with self._lock:
+            master, self._master = self._master, None
+            if os.path.lexists(self.port):
+                os.unlink(self.port)
+            if master is not None:
+                os.close(master)
+            self._port_open = False
+
+    # ------------------------------------------------------------------ firmware model
+    def _reset_firmware(self, now: float, record: bool = True) -> None:
+        self._decoder = p.Decoder()
+        self._seq = p.SequenceCounter()
+        self._watchdog_ms = self.default_watchdog_ms
+        self._sample_period_ms = self.default_sample_period_ms
+        self._boot_at = now + self.reset_delay_s
+        self._booted = False
+        self._last_command = now
+        self._last_command_seq = 0
+        self._watchdog_trips = 0
+        self._flags = (p.StatusFlag.WATCHDOG_TRIPPED | p.StatusFlag.MOTORS_RELEASED
+                       | p.StatusFlag.NOT_CONFIGURED)
+        self._next_adc = now
+        self._next_status = now
+        self._outbox: list[tuple[float, bytes]] = []
+        self._duty = (0, 0)
+        if record:
+            self.resets += 1
+            self._set_duties(0, 0, "reset")
+
+    def _set_duties(self, d1: int, d2: int, reason: str) -> None:
+        if (d1, d2) != self._duty or reason in ("reset", "unplugged", "watchdog"):
+            self.duty_history.append(DutyChange(time.monotonic(), d1, d2, reason))
+        self._duty = (d1, d2)
+        released = p.StatusFlag.MOTORS_RELEASED
+        self._flags = (self._flags | released) if d1 == 0 and d2 == 0 else (self._flags
+                                                                            & ~released)
+
+    def _send(self, message: p.Message, now: float) -> None:
+        frame = bytearray(p.encode(message, self._seq.next()))
+        if self._corrupt > 0:
+            self._corrupt -= 1
+            k = self._rng.randrange(2, len(frame))
+            frame[k] ^= 1 << self._rng.randrange(8)
+        if self._garbage:
+            frame[:0] = self._garbage
+            self._garbage.clear()
+        self._outbox.append((now + self.delay_s, bytes(frame)))
+
+    def _hello(self) -> p.Hello:
+        return p.Hello(p.PROTOCOL_VERSION, FIRMWARE_VERSION, self._watchdog_ms,
+                       self._sample_period_ms)
+
+    def _status(self) -> p.Status:
+        return p.Status(self._flags, min(0xFFFF, self.crc_errors),
+                        min(0xFFFF, self._watchdog_trips), self._duty[0], self._duty[1],
+                        self._last_command_seq)
+
+    def _handle(self, frame: p.Frame, now: float) -> None:
+        msg = frame.message
+        if msg is None:
+            return
+        self.received.append(msg)
+        old_flags = self._flags
+        if isinstance(msg, p.HelloRequest):
+            self._send(self._hello(), now)
+        elif isinstance(msg, (p.MotorCommand, p.Release)):
+            self._last_command = now
+            self.last_command_time_s = now
+            self._last_command_seq = frame.seq
+            self._flags &= ~p.StatusFlag.WATCHDOG_TRIPPED
+            if isinstance(msg, p.MotorCommand):
+                self._set_duties(msg.duty_1, msg.duty_2, "command")
+            else:
+                self._set_duties(0, 0, "release")
+        elif isinstance(msg, p.Configure):
+            self._watchdog_ms = msg.watchdog_ms
+            self._sample_period_ms = msg.sample_period_ms
+            self._flags &= ~p.StatusFlag.NOT_CONFIGURED
+            self._send(self._status(), now)
+        if self._flags != old_flags and not isinstance(msg, p.Configure):
+            self._send(self._status(), now)
+
+    def _firmware_tick(self, now: float) -> None:
+        if not self._booted:
+            if now < self._boot_at:
+                return
+            self._booted = True
+            self._last_command = now
+            self._next_adc = now
+            self._next_status = now + STATUS_PERIOD_S
+            self._send(self._hello(), now)
+        if (now - self._last_command) * 1e3 > self._watchdog_ms \
+                and not self._flags & p.StatusFlag.WATCHDOG_TRIPPED:
+            self._flags |= p.StatusFlag.WATCHDOG_TRIPPED
+            self._watchdog_trips += 1
+            self._set_duties(0, 0, "watchdog")
+            self._send(self._status(), now)
+        if now >= self._next_adc:
+            c1, c2 = self.plant.adc_counts()
+            self._send(p.AdcReading(int(now * 1e6) & 0xFFFFFFFF, c1, c2), now)
+            period = self._sample_period_ms * 1e-3
+            self._next_adc = max(self._next_adc + period, now - period)
+        if now >= self._next_status:
+            self._send(self._status(), now)
+            self._next_status = max(self._next_status + STATUS_PERIOD_S, now)
+
+    # ------------------------------------------------------------------ thread
+    def _run(self) -> None:
+        last = time.monotonic()
+        while not self._stop.is_set():
+            with self._lock:
+                master = self._master
+            now = time.monotonic()
+            self.plant.step(now - last, tuple(d / p.DUTY_MAX for d in self._duty))
+            last = now
+            if master is None:       # unplugged: no power, nothing runs
+                time.sleep(0.005)
+                continue
+            try:
+                self._io(master, now)
+            except OSError as exc:   # the pty went away under us (disappear())
+                _log.debug("fake arduino I/O: %s", exc)
+                time.sleep(0.002)
+
+    def _io(self, master: int, now: float) -> None:
+        poller = select.poll()
+        poller.register(master, select.POLLIN)
+        events = poller.poll(1.0)   # ms
+        hangup = any(ev & select.POLLHUP for _, ev in events)
+        with self._lock:
+            if master != self._master:
+                return
+            if hangup:
+                if self._port_open:   # the host closed the port; the board keeps running
+                    self._port_open = False
+                self._firmware_tick(now)
+                self._outbox.clear()  # nobody listens: USB drops it
+                time.sleep(0.002)
+                return
+            if not self._port_open:   # opened: DTR resets the Uno
+                self._port_open = True
+                self._reset_firmware(now)
+            if any(ev & select.POLLIN for _, ev in events):
+                data = os.read(master, 4096)
+                if self._booted and not self.deaf:
+                    for frame in self._decoder.feed(data):
+                        self._handle(frame, now)
+            self._firmware_tick(now)
+            due = [f for t, f in self._outbox if t <= now]
+            self._outbox = [(t, f) for t, f in self._outbox if t > now]
+        if due and not self.silent:
+            os.write(master, b"".join(due))
+            self.frames_sent += len(due)
+
+    def __enter__(self) -> FakeArduino:
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+# ---------------------------------------------------------------------------------- PMX
+class FakePmxServer:
+    """An HBK PMX's command interface on 127.0.0.1 (ephemeral port): ASCII lines ending in LF
+    or CRLF, answers ending in CRLF, "0" accepted, "?" unknown. ``value_query`` answers the
+    plant's measured tensions as ``"v1,v2"`` (N). Faults: ``silent`` (read but never answer),
+    :meth:`drop_connections`."""
+
+    ACCEPTED_PREFIXES = ("pcs", "sps", "sms", "mss", "mrg", "icr", "tar", "SPS", "TAR")
+
+    def __init__(self, plant: FakeTendonPlant, value_query: str = "MSV?", port: int = 0):
+        self.plant = plant
+        self.value_query = value_query
+        self.silent = False
+        self.queries = 0
+        self._server = socket.create_server(("127.0.0.1", port))
+        self._server.settimeout(0.1)
+        self.port = self._server.getsockname()[1]
+        self._clients: list[socket.socket] = []
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._lock = threading.Lock()
+
+    @property
+    def url(self) -> str:
+        return f"socket://127.0.0.1:{self.port}"
+
+    def start(self) -> FakePmxServer:
+        t = threading.Thread(target=self._accept_loop, name="fake-pmx", daemon=True)
+        t.start()
+        self._threads.append(t)
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.drop_connections()
+        for t in self._threads:
+            t.join(timeout=5.0)
+        self._server.close()
+
+    def drop_connections(self) -> None:
+        with self._lock:
+            clients, self._clients = self._clients, []
+        for c in clients:
+            try:
+                c.shutdown(socket.SHUT_RDWR)
+            except OSError:
+                pass
+            c.close()
+
+    def _accept_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = self._server.accept()
+            except (TimeoutError, OSError):
+                continue
+            conn.settimeout(0.1)
+            with self._lock:
+                self._clients.append(conn)
+            t = threading.Thread(target=self._serve, args=(conn,), daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def answer(self, line: str) -> str:
+        if line == self.value_query:
+            self.queries += 1
+            t1, t2 = self.plant.measured_n()
+            return f"{t1:.5f},{t2:.5f}"
+        if line.startswith(self.ACCEPTED_PREFIXES):
+            return "0"
+        return "?"
+
+    def _serve(self, conn: socket.socket) -> None:
+        buf = b""
+        while not self._stop.is_set():
+            try:
+                chunk = conn.recv(4096)
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            if not chunk:
+                return
+            buf += chunk
+            while b"\n" in buf:
+                raw, buf = buf.split(b"\n", 1)
+                line = raw.rstrip(b"\r").decode("ascii", errors="replace").strip()
+                if self.silent:
+                    continue
+                try:
+                    conn.sendall(self.answer(line).encode("ascii") + b"\r\n")
+                except OSError:
+                    return
+
+
+def wait_for(predicate, timeout_s: float, period_s: float = 0.005) -> bool:
+    """Poll ``predicate`` until true or ``timeout_s`` passed; its last value."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value or time.monotonic() > deadline:
+            return bool(value)
+        time.sleep(period_s)
+
+
+__all__ = ["DutyChange", "FakeArduino", "FakePmxServer", "FakeTendonPlant", "PlantParameters",
+           "wait_for"]
