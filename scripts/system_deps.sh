@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Debian packages the tests need beyond Python: the AVR toolchain and Arduino core that build
-# the rig's firmware (src/tdcr_driver/firmware). Installed only when missing, and only where
-# we may (root with apt-get, as in CI); elsewhere the firmware test is skipped with a reason.
+# the rig's firmware (src/tdcr_driver/firmware), and simavr with its headers and a C compiler
+# for the firmware-in-the-loop harness (src/tdcr_driver/firmware/simavr). Installed only when
+# missing, and only where we may (root with apt-get, as in CI); elsewhere the firmware tests
+# are skipped with a reason.
 set -euo pipefail
-PKGS=(gcc-avr avr-libc arduino-core-avr)
+PKGS=(gcc-avr avr-libc arduino-core-avr simavr libsimavr-dev gcc libc6-dev pkgconf)
 missing=()
 for p in "${PKGS[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
