@@ -46,11 +46,13 @@ setup(
         (os.path.join('share', PACKAGE), ['package.xml']),
         *share_tree('config', 'launch', 'doc', 'firmware'),
     ],
-    install_requires=['numpy', 'pyserial', 'pyyaml'],
+    install_requires=['numpy', 'pyserial', 'pyyaml', 'tdcr_model'],
     zip_safe=True,
     entry_points={
         'console_scripts': [
             'driver_node = tdcr_driver.nodes.driver_node:main',
+            'simulator_node = tdcr_driver.nodes.simulator_node:main',
+            'tension_controller = tdcr_driver.nodes.tension_controller_node:main',
         ],
     },
 )

@@ -1,0 +1,32 @@
+# Parameters of the tension controller (tdcr_driver tension_controller). SI units.
+# Ranges are declared in the node; gains, limits and the rate can be changed live.
+/**:
+  ros__parameters:
+    design:                        # for T_BP = EI pi^2 / (L/n)^2, eq. (13)
+      length_m: 0.4                # L (m)
+      num_disks: 2                 # n (-)
+      hole_distance_m: 0.013       # r_d (m)
+      youngs_modulus_pa: 169.52e9  # E (Pa)
+      second_moment_m4: 5.27e-13   # I (m^4)
+    control_rate_hz: 20.0          # (Hz); 100-200 Hz work too
+    gains:
+      kp: 0.01                     # (duty/N)
+      ki: 0.08                     # (duty/(N s))
+      feed_forward: 0.0167         # (duty/N) = 0.9 / stall tension at full duty (54 N)
+    limits:
+      duty_min: -0.5               # (-)
+      duty_max: 1.0                # (-)
+      duty_rate_per_s: 2.0         # (1/s)
+      hard_limit_n: 45.0           # largest setpoint per tendon (N)
+      critical_margin: 0.95        # total setpoint <= margin x T_BP (-)
+    allow_beyond_critical: false
+    stale_timeout_min_s: 0.1       # stale after max(3 periods, this) (s)
+    start_enabled: true
+    startup:
+      pretension_n: 1.0            # (N)
+      timeout_s: 10.0              # (s)
+    wiring_check:
+      duty_rate_per_s: 0.1         # (1/s)
+      max_duty: 0.3                # (-)
+      rise_n: 0.5                  # (N)
+    diagnostics_period_s: 1.0      # (s)

@@ -1,0 +1,418 @@
+"""The tension controller node: a PI loop per tendon between setpoints and the driver.
+
+Node ``tension_controller`` in namespace ``/tdcr`` (all names remappable):
+
+* subscribes ``tension_setpoints`` (sensor_msgs/JointState, ``effort`` in N for ``tendon_1``,
+  ``tendon_2`` by name, or by order without names; reliable) and ``tendon_tensions`` (the
+  driver's or the simulator's, sensor-data QoS);
+* publishes ``motor_commands`` (std_msgs/Float64MultiArray ``[duty_1, duty_2]``, positive pulls)
+  at ``control_rate_hz`` (default 20 Hz; 100-200 Hz work), on the node's clock (ROS time, so
+  ``use_sim_time`` with the simulator's /clock runs it faster than real time);
+* publishes ``~/state`` (std_msgs/Float64MultiArray, layout below) every period and
+  ``/diagnostics`` (mode, rejections with the last reason, loop period);
+* services ``~/enable`` (std_srvs/SetBool) and ``~/emergency_stop`` (std_srvs/Trigger).
+
+Safety: a setpoint that is not finite, negative, above ``limits.hard_limit_n`` or whose total
+exceeds ``limits.critical_margin`` x T_BP (eq. (13), of the ``design.*`` parameters) is rejected
+with a logged reason (unless ``allow_beyond_critical``) and the last good one holds
+(:class:`~tdcr_driver.pi_controller.SetpointValidator`); setpoints are only accepted while
+RUNNING. A measurement older than max(3 periods, ``stale_timeout_min_s``) releases the motors
+(duty 0) with an error until measurements return. The emergency stop releases at once and holds
+until re-enabled. At start-up (and on every enable) each tendon in turn gets a slowly rising
+duty until its own measured tension rises by ``wiring_check.rise_n`` (the wiring check: a
+rise on the other tendon, a fall, or no rise up to ``wiring_check.max_duty`` is a FAULT), then
+both are brought to ``startup.pretension_n`` under PI before setpoints are accepted.
+
+``~/state`` layout: ``layout.data_offset = 3``; ``data[0:3] = [loop_period_s, mode,
+rejections]`` (mode: see :data:`MODES`); then a 2 x 6 row-major block (``layout.dim`` =
+``tendon`` (2) and ``field`` (6)), per tendon ``[setpoint_n, measured_n, error_n, integrator,
+feed_forward, command]`` (integrator, feed-forward and command in duty units).
+"""
+
+from __future__ import annotations
+
+import math
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_srvs.srv import SetBool, Trigger
+
+from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.stability import euler_critical_tension
+
+from ..pi_controller import PIGains, SetpointValidator, TensionPI
+
+TENDON_NAMES = ("tendon_1", "tendon_2")
+DEFAULT_DESIGN = PRESETS["paper-2disk"]
+DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
+                 "second_moment_m4")
+#: ``~/state`` mode codes.
+MODES = {"disabled": 0.0, "startup": 1.0, "running": 2.0, "fault": 3.0, "emergency_stop": 4.0,
+         "stale": 5.0}
+STATE_FIELDS = ("setpoint_n", "measured_n", "error_n", "integrator", "feed_forward", "command")
+STATE_OFFSET = 3
+GAIN_PARAMS = {"gains.kp": "kp", "gains.ki": "ki", "gains.feed_forward": "feed_forward",
+               "limits.duty_min": "duty_min", "limits.duty_max": "duty_max",
+               "limits.duty_rate_per_s": "duty_rate_per_s"}
+#: Pretension is reached when both errors are below this (N) ...
+PRETENSION_TOLERANCE_N = 0.25
+
+
+def _range(low, high):
+    return [FloatingPointRange(from_value=float(low), to_value=float(high))]
+
+
+def tensions_from_joint_state(msg: JointState) -> tuple[float, float]:
+    """(T1, T2) from ``effort``: by name (tendon_1, tendon_2) or, without names, by order.
+    Values are returned as given (the validator / caller judges them)."""
+    effort = list(msg.effort)
+    if msg.name:
+        index = {n: k for k, n in enumerate(msg.name)}
+        missing = [n for n in TENDON_NAMES if n not in index]
+        if missing:
+            raise ValueError(f"names must include {', '.join(TENDON_NAMES)}")
+        if max(index[n] for n in TENDON_NAMES) >= len(effort):
+            raise ValueError("effort has fewer entries than name")
+        return float(effort[index["tendon_1"]]), float(effort[index["tendon_2"]])
+    if len(effort) < 2:
+        raise ValueError(f"effort needs 2 entries (N), got {len(effort)}")
+    return float(effort[0]), float(effort[1])
+
+
+class TensionControllerNode(Node):
+    """PI tension control of both tendons with start-up check and safety (module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__("tension_controller", namespace=kwargs.pop("namespace", "tdcr"),
+                         **kwargs)
+        self._declare_parameters()
+        gp = self.get_parameter
+        self.design = RobotDesign(**{f: gp(f"design.{f}").value for f in DESIGN_FIELDS})
+        self.critical_tension_n = euler_critical_tension(self.design)
+        self.gains = self._gains_from({})
+        self.pis = [TensionPI(self.gains), TensionPI(self.gains)]
+        self.validator = SetpointValidator(
+            self.critical_tension_n, gp("limits.hard_limit_n").value,
+            gp("limits.critical_margin").value, gp("allow_beyond_critical").value)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.mode = "disabled"
+        self.message = "disabled"
+        self.setpoint = (0.0, 0.0)
+        self.command = (0.0, 0.0)
+        self._measured: tuple[float, float] | None = None
+        self._measured_at = None
+        self._last_tick = None
+        self.loop_period_s = math.nan
+        self._startup: dict = {}
+
+        reliable = QoSProfile(depth=10)
+        self._pub_cmd = self.create_publisher(Float64MultiArray, "motor_commands", reliable)
+        self._pub_state = self.create_publisher(Float64MultiArray, "~/state", reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        self.create_subscription(JointState, "tension_setpoints", self._on_setpoint, reliable)
+        self.create_subscription(JointState, "tendon_tensions", self._on_tensions,
+                                 qos_profile_sensor_data)
+        self.create_service(SetBool, "~/enable", self._on_enable)
+        self.create_service(Trigger, "~/emergency_stop", self._on_emergency_stop)
+        self._timer = self.create_timer(1.0 / gp("control_rate_hz").value, self._tick)
+        self.create_timer(gp("diagnostics_period_s").value, self._diagnose)
+        if gp("start_enabled").value:
+            self._start()
+        self.get_logger().info(
+            f"tension controller at {gp('control_rate_hz').value:g} Hz; T_BP = "
+            f"{self.critical_tension_n:.3f} N, total limit {self.validator.total_limit_n:.3f} N")
+
+    # ------------------------------------------------------------------ parameters
+    def _declare_parameters(self) -> None:
+        def declare(name, value, description, read_only=False, low=None, high=None):
+            desc = ParameterDescriptor(description=description, read_only=read_only)
+            if low is not None:
+                desc.floating_point_range = _range(low, high)
+            self.declare_parameter(name, value, desc)
+
+        d = DEFAULT_DESIGN
+        for name in DESIGN_FIELDS:
+            v = getattr(d, name)
+            declare(f"design.{name}", int(v) if name == "num_disks" else float(v),
+                    f"robot design for T_BP: {name} (SI)", read_only=True)
+        declare("control_rate_hz", 20.0, "control loop rate (Hz)", low=1.0, high=1000.0)
+        g = PIGains()
+        declare("gains.kp", g.kp, "proportional gain (duty/N)", low=0.0, high=1.0)
+        declare("gains.ki", g.ki, "integral gain (duty/(N s))", low=0.0, high=10.0)
+        declare("gains.feed_forward", 1.0 / 54.0, "feed-forward (duty/N; 1/stall tension)",
+                low=0.0, high=1.0)
+        declare("limits.duty_min", g.duty_min, "lowest duty (-)", low=-1.0, high=0.0)
+        declare("limits.duty_max", g.duty_max, "highest duty (-)", low=0.0, high=1.0)
+        declare("limits.duty_rate_per_s", g.duty_rate_per_s, "duty rate limit (1/s)",
+                low=0.01, high=1000.0)
+        declare("limits.hard_limit_n", 45.0, "largest setpoint per tendon (N)", low=0.0,
+                high=50.0)
+        declare("limits.critical_margin", 0.95, "total setpoint limit as a fraction of T_BP (-)",
+                low=0.05, high=1.0)
+        declare("allow_beyond_critical", False, "accept totals beyond margin x T_BP")
+        declare("stale_timeout_min_s", 0.1, "a measurement older than max(3 periods, this) is "
+                "stale (s)", low=0.001, high=10.0)
+        declare("start_enabled", True, "run the start-up (wiring check, pretension) at launch",
+                read_only=True)
+        declare("startup.pretension_n", 1.0, "pretension after start-up (N)", low=0.0, high=10.0)
+        declare("startup.timeout_s", 10.0, "time allowed to reach the pretension (s)", low=0.1,
+                high=120.0)
+        declare("wiring_check.duty_rate_per_s", 0.1, "duty ramp of the wiring check (1/s)",
+                low=0.001, high=10.0)
+        declare("wiring_check.max_duty", 0.3, "largest duty of the wiring check (-)", low=0.0,
+                high=1.0)
+        declare("wiring_check.rise_n", 0.5, "tension rise that passes the wiring check (N)",
+                low=0.01, high=10.0)
+        declare("diagnostics_period_s", 1.0, "period of /diagnostics (s)", read_only=True,
+                low=0.05, high=60.0)
+
+    def _gains_from(self, overrides: dict) -> PIGains:
+        values = {field: self.get_parameter(name).value for name, field in GAIN_PARAMS.items()}
+        values.update(overrides)
+        return PIGains(**values)
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        gain_changes = {GAIN_PARAMS[p.name]: p.value for p in params if p.name in GAIN_PARAMS}
+        try:
+            gains = self._gains_from(gain_changes) if gain_changes else None
+        except ValueError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        if gains is not None:
+            self.gains = gains
+            for pi in self.pis:
+                pi.set_gains(gains)
+        for p in params:
+            if p.name == "limits.hard_limit_n":
+                self.validator.hard_limit_n = float(p.value)
+            elif p.name == "limits.critical_margin":
+                self.validator.margin = float(p.value)
+            elif p.name == "allow_beyond_critical":
+                self.validator.allow_beyond_critical = bool(p.value)
+            elif p.name == "control_rate_hz":
+                self._timer.cancel()
+                self.destroy_timer(self._timer)
+                self._timer = self.create_timer(1.0 / float(p.value), self._tick)
+                self._last_tick = None
+        return SetParametersResult(successful=True)
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.get_parameter("control_rate_hz").value
+
+    # ------------------------------------------------------------------ inputs
+    def _on_tensions(self, msg: JointState) -> None:
+        try:
+            t = tensions_from_joint_state(msg)
+        except ValueError as exc:
+            self.get_logger().warn(f"tendon_tensions rejected: {exc}", throttle_duration_sec=2.0)
+            return
+        if all(math.isfinite(v) for v in t):
+            self._measured = t
+            self._measured_at = self.get_clock().now()
+
+    def _on_setpoint(self, msg: JointState) -> None:
+        try:
+            t1, t2 = tensions_from_joint_state(msg)
+        except ValueError as exc:
+            self._reject(f"malformed setpoint: {exc}")
+            return
+        if self.mode != "running":
+            self._reject(f"not running (mode {self.mode}): setpoint ({t1:g}, {t2:g}) N ignored")
+            return
+        res = self.validator.validate(t1, t2)
+        if not res.accepted:
+            self.get_logger().warn(f"setpoint rejected: {res.reason}; holding "
+                                   f"{self.setpoint[0]:g}, {self.setpoint[1]:g} N")
+            return
+        self.setpoint = res.setpoint
+
+    def _reject(self, reason: str) -> None:
+        self.validator.rejections += 1
+        self.validator.last_reason = reason
+        self.get_logger().warn(f"setpoint rejected: {reason}")
+
+    def _on_enable(self, request, response):
+        if request.data:
+            if self.mode in ("running", "startup"):
+                response.message = f"already {self.mode}"
+            else:
+                self._start()
+                response.message = "start-up: wiring check, then pretension"
+        else:
+            self._release("disabled", "disabled by ~/enable")
+            response.message = "disabled: motors released"
+        response.success = True
+        return response
+
+    def _on_emergency_stop(self, request, response):
+        self._release("emergency_stop", "emergency stop: motors released until re-enabled")
+        self.get_logger().error("emergency stop")
+        response.success = True
+        response.message = "motors released; call ~/enable to restart"
+        return response
+
+    # ------------------------------------------------------------------ modes
+    def _release(self, mode: str, message: str) -> None:
+        self.mode, self.message = mode, message
+        self.setpoint = (0.0, 0.0)
+        self._send((0.0, 0.0))
+        for pi in self.pis:
+            pi.reset(0.0)
+
+    def _start(self) -> None:
+        self.mode, self.message = "startup", "wiring check of tendon_1"
+        self.setpoint = (0.0, 0.0)
+        self._startup = {"tendon": 0, "duty": 0.0, "baseline": None, "t": 0.0, "passed": []}
+        for pi in self.pis:
+            pi.reset(0.0)
+
+    def _fault(self, message: str) -> None:
+        self._release("fault", message)
+        self.get_logger().error(message)
+
+    def _send(self, duty) -> None:
+        self.command = (float(duty[0]), float(duty[1]))
+        self._pub_cmd.publish(Float64MultiArray(data=list(self.command)))
+
+    # ------------------------------------------------------------------ loop
+    def _tick(self) -> None:
+        now = self.get_clock().now()
+        dt = self.period_s
+        if self._last_tick is not None:
+            measured_dt = (now - self._last_tick).nanoseconds * 1e-9
+            if measured_dt > 0:
+                self.loop_period_s = measured_dt
+                dt = min(measured_dt, 3.0 * self.period_s)
+        self._last_tick = now
+        stale_after = max(3.0 * self.period_s, self.get_parameter("stale_timeout_min_s").value)
+        fresh = (self._measured_at is not None
+                 and (now - self._measured_at).nanoseconds * 1e-9 <= stale_after)
+        if self.mode in ("startup", "running") and not fresh:
+            self._release("stale", f"measurement stale (older than {stale_after * 1e3:.0f} ms):"
+                                   " motors released")
+            self.get_logger().error(self.message, throttle_duration_sec=1.0)
+        elif self.mode == "stale" and fresh:
+            self.get_logger().info("measurements back: restarting")
+            self._start()
+        if self.mode == "startup":
+            self._startup_step(dt)
+        elif self.mode == "running":
+            m = self._measured
+            limit = self.validator.hard_limit_n
+            if max(m) > limit:
+                self._fault(f"measured tension {max(m):.2f} N above the hard limit {limit:g} N")
+            else:
+                self._send([pi.update(sp, mv, dt)
+                            for pi, sp, mv in zip(self.pis, self.setpoint, m, strict=True)])
+        else:
+            self._send((0.0, 0.0))
+        self._publish_state()
+
+    def _startup_step(self, dt: float) -> None:
+        st, gp = self._startup, self.get_parameter
+        m = self._measured
+        pretension = gp("startup.pretension_n").value
+        k = st["tendon"]
+        if k < 2:
+            other = 1 - k
+            if st["baseline"] is None:
+                st["baseline"] = m
+            rise = [m[j] - st["baseline"][j] for j in range(2)]
+            need = gp("wiring_check.rise_n").value
+            max_duty = gp("wiring_check.max_duty").value
+            if rise[k] >= need:
+                self.get_logger().info(f"wiring check of {TENDON_NAMES[k]} passed at duty "
+                                       f"{st['duty']:.3f}")
+                st["passed"].append(k)
+                self.pis[k].reset(st["duty"])
+                st.update(tendon=k + 1, duty=0.0, baseline=None, t=0.0)
+                self.message = "wiring check of tendon_2" if k == 0 else "pretension"
+            elif rise[k] <= -need:
+                return self._fault(f"wiring check: positive duty lowered {TENDON_NAMES[k]}'s "
+                                   f"tension by {-rise[k]:.2f} N (motor polarity reversed?)")
+            elif k == 0 and rise[other] >= need:
+                return self._fault(f"wiring check: duty on motor 1 raised {TENDON_NAMES[other]}"
+                                   f" instead of {TENDON_NAMES[k]} (motors crossed?)")
+            elif st["duty"] >= max_duty:
+                st["t"] += dt
+                if st["t"] > 1.0:
+                    return self._fault(f"wiring check: {TENDON_NAMES[k]} did not rise by "
+                                       f"{need:g} N up to duty {max_duty:g} (not connected?)")
+            else:
+                st["duty"] = min(st["duty"] + gp("wiring_check.duty_rate_per_s").value * dt,
+                                 max_duty)
+            duty = [0.0, 0.0]
+            if st["tendon"] == k:
+                duty[k] = st["duty"]
+            for j in st["passed"]:
+                duty[j] = self.pis[j].update(pretension, m[j], dt)
+            self._send(duty)
+            return
+        st["t"] += dt
+        self._send([pi.update(pretension, mv, dt) for pi, mv in zip(self.pis, m, strict=True)])
+        if all(abs(mv - pretension) < PRETENSION_TOLERANCE_N for mv in m):
+            self.mode, self.message = "running", "running"
+            self.setpoint = (pretension, pretension)
+            self.validator.force(self.setpoint)
+            self.get_logger().info(f"start-up done: pretension {pretension:g} N, running")
+        elif st["t"] > gp("startup.timeout_s").value:
+            self._fault(f"start-up: pretension {pretension:g} N not reached in "
+                        f"{gp('startup.timeout_s').value:g} s")
+
+    def _publish_state(self) -> None:
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label="tendon", size=2, stride=12),
+                          MultiArrayDimension(label="field", size=6, stride=6)]
+        msg.layout.data_offset = STATE_OFFSET
+        data = [self.loop_period_s if math.isfinite(self.loop_period_s) else 0.0,
+                MODES[self.mode], float(self.validator.rejections)]
+        m = self._measured or (0.0, 0.0)
+        for j, pi in enumerate(self.pis):
+            sp = self.setpoint[j]
+            data += [sp, m[j], sp - m[j], pi.integrator, pi.state.feed_forward, self.command[j]]
+        msg.data = data
+        self._pub_state.publish(msg)
+
+    def _diagnose(self) -> None:
+        level = {"running": DiagnosticStatus.OK, "startup": DiagnosticStatus.OK,
+                 "disabled": DiagnosticStatus.WARN}.get(self.mode, DiagnosticStatus.ERROR)
+        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: tension control",
+                                  hardware_id="tdcr_tension_controller", level=level,
+                                  message=self.message)
+        values = {"mode": self.mode, "rejected setpoints": self.validator.rejections,
+                  "last rejection": self.validator.last_reason,
+                  "setpoint (N)": ", ".join(f"{v:.3f}" for v in self.setpoint),
+                  "command (duty)": ", ".join(f"{v:.3f}" for v in self.command),
+                  "loop period (s)": f"{self.loop_period_s:.4f}",
+                  "critical tension T_BP (N)": f"{self.critical_tension_n:.4f}"}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._pub_diag.publish(arr)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = TensionControllerNode()
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

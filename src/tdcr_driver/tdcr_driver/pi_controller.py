@@ -1,0 +1,252 @@
+"""Discrete PI tension control per tendon and the setpoint validator (pure: no rclpy).
+
+The rig controls each tendon's tension with a PI loop at 20 Hz (the paper, Sec. II.C). One
+:class:`TensionPI` per tendon computes the motor duty (-1..1, positive pulls the tendon) from the
+tension setpoint and the measured tension (N):
+
+    e_k = T_set,k - T_meas,k
+    u_k = ff * T_set,k + kp * e_k + I_k                 (feed-forward + proportional + integral)
+    I_k+1 = I_k + ki * e_k * dt_k                        (only while it does not wind up)
+    duty_k = rate_limit(saturate(u_k))
+
+* **Anti-windup** by conditional integration (clamping): the integrator does not grow while the
+  output is saturated (or rate limited) in the direction the error pushes it; it is also bounded
+  to the duty range.
+* **Output saturation** to ``[duty_min, duty_max]`` and a **rate limit** ``duty_rate_per_s``.
+* **Bumpless start**: after :meth:`TensionPI.reset` with the duty currently applied (e.g. the
+  start-up ramp's), the first update sets the integrator so the output continues from that duty.
+* **Feed-forward** ``ff`` (duty per N, e.g. 1 / stall tension at full duty): optional (0 = off).
+
+Time is injected: :meth:`TensionPI.update` takes ``dt_s``; nothing here reads a clock.
+
+:class:`SetpointValidator` rejects setpoints that are not finite, negative, above the hard limit
+(default 45 N, below the motors' 50 N), or whose total exceeds ``margin`` x T_BP (the critical
+tension of the design, eq. (13)) unless ``allow_beyond_critical``; the last good setpoint stays in
+force and every rejection has a reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+__all__ = ["PIGains", "PIState", "SetpointValidator", "TensionPI", "Validation"]
+
+#: Default per-tendon hard tension limit (N): below the motors' 50 N, as the driver's.
+HARD_LIMIT_N = 45.0
+#: Default fraction of T_BP the total setpoint may reach.
+CRITICAL_MARGIN = 0.95
+
+
+def _real(name: str, value, low: float = -math.inf, high: float = math.inf) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or not (low <= v <= high):
+        raise ValueError(f"{name} must be finite and in [{low}, {high}], got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class PIGains:
+    """Gains and limits of one tendon's PI loop.
+
+    Attributes
+    ----------
+    kp : float
+        Proportional gain (duty per N), >= 0.
+    ki : float
+        Integral gain (duty per N s), >= 0.
+    feed_forward : float
+        Feed-forward gain (duty per N of setpoint), >= 0; 0 switches it off.
+    duty_min, duty_max : float
+        Output saturation, -1 <= duty_min <= 0 <= duty_max <= 1.
+    duty_rate_per_s : float
+        Largest change of the duty per second (1/s), > 0 (``inf`` = no rate limit).
+    """
+
+    kp: float = 0.01
+    ki: float = 0.08
+    feed_forward: float = 0.0
+    duty_min: float = -0.5
+    duty_max: float = 1.0
+    duty_rate_per_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        _real("kp", self.kp, 0.0)
+        _real("ki", self.ki, 0.0)
+        _real("feed_forward", self.feed_forward, 0.0)
+        _real("duty_min", self.duty_min, -1.0, 0.0)
+        _real("duty_max", self.duty_max, 0.0, 1.0)
+        rate = self.duty_rate_per_s
+        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or math.isnan(rate) \
+                or rate <= 0.0:
+            raise ValueError(f"duty_rate_per_s must be > 0 (inf allowed), got {rate!r}")
+
+    def with_overrides(self, **changes) -> PIGains:
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class PIState:
+    """What one update did (for the ``~/state`` record): all in N or duty."""
+
+    setpoint_n: float = 0.0
+    measured_n: float = 0.0
+    error_n: float = 0.0
+    integrator: float = 0.0
+    feed_forward: float = 0.0
+    command: float = 0.0
+    saturated: bool = False
+
+
+class TensionPI:
+    """Discrete PI controller of one tendon's tension (see the module docstring)."""
+
+    def __init__(self, gains: PIGains | None = None) -> None:
+        self.gains = gains or PIGains()
+        self._integrator = 0.0
+        self._command = 0.0
+        self._bumpless = True
+        self.state = PIState()
+
+    @property
+    def command(self) -> float:
+        """The last duty output."""
+        return self._command
+
+    @property
+    def integrator(self) -> float:
+        return self._integrator
+
+    def set_gains(self, gains: PIGains) -> None:
+        """New gains, bumpless: the integrator is re-based so the output does not jump."""
+        self.gains = gains
+        self._bumpless = True
+
+    def reset(self, command: float = 0.0) -> None:
+        """Restart from ``command`` (the duty applied now): the next update is bumpless."""
+        g = self.gains
+        self._command = min(max(_real("command", command, -1.0, 1.0), g.duty_min), g.duty_max)
+        self._integrator = 0.0
+        self._bumpless = True
+        self.state = PIState(command=self._command)
+
+    def update(self, setpoint_n: float, measured_n: float, dt_s: float) -> float:
+        """One control step: the duty in ``[duty_min, duty_max]`` (positive pulls).
+
+        Parameters
+        ----------
+        setpoint_n, measured_n : float
+            Tension setpoint and measurement (N), finite.
+        dt_s : float
+            Time since the previous update (s), > 0.
+        """
+        sp = _real("setpoint_n", setpoint_n)
+        meas = _real("measured_n", measured_n)
+        dt = _real("dt_s", dt_s, 0.0)
+        if dt <= 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        g = self.gains
+        error = sp - meas
+        ff = g.feed_forward * sp
+        if self._bumpless:
+            # choose the integrator so that u equals the duty applied now
+            self._integrator = min(max(self._command - ff - g.kp * error, g.duty_min),
+                                   g.duty_max)
+            self._bumpless = False
+        u = ff + g.kp * error + self._integrator
+        sat = min(max(u, g.duty_min), g.duty_max)
+        step = g.duty_rate_per_s * dt
+        duty = min(max(sat, self._command - step), self._command + step)
+        limited = duty != u
+        # conditional integration: no growth while the output is held back in that direction
+        if not (limited and (u - duty) * error > 0.0):
+            self._integrator = min(max(self._integrator + g.ki * error * dt, g.duty_min),
+                                   g.duty_max)
+        self._command = duty
+        self.state = PIState(setpoint_n=sp, measured_n=meas, error_n=error,
+                             integrator=self._integrator, feed_forward=ff, command=duty,
+                             saturated=limited)
+        return duty
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Outcome of :meth:`SetpointValidator.validate`: ``setpoint`` is the one in force."""
+
+    accepted: bool
+    reason: str
+    setpoint: tuple[float, float]
+
+
+class SetpointValidator:
+    """Checks tension setpoints (T1, T2) in N and keeps the last good one.
+
+    Parameters
+    ----------
+    critical_tension_n : float
+        T_BP of the design (N), eq. (13), > 0.
+    hard_limit_n : float
+        Largest setpoint per tendon (N).
+    margin : float
+        The total T1 + T2 may reach ``margin * critical_tension_n``, in (0, 1].
+    allow_beyond_critical : bool
+        Permit totals above that (the softening experiments come close to T_BP on purpose).
+    initial : (float, float)
+        The setpoint in force before any was accepted.
+    """
+
+    def __init__(self, critical_tension_n: float, hard_limit_n: float = HARD_LIMIT_N,
+                 margin: float = CRITICAL_MARGIN, allow_beyond_critical: bool = False,
+                 initial: tuple[float, float] = (0.0, 0.0)) -> None:
+        self.critical_tension_n = _real("critical_tension_n", critical_tension_n, 0.0)
+        if self.critical_tension_n <= 0.0:
+            raise ValueError(f"critical_tension_n must be > 0, got {critical_tension_n!r}")
+        self.hard_limit_n = _real("hard_limit_n", hard_limit_n, 0.0)
+        self.margin = _real("margin", margin, 0.0, 1.0)
+        if self.margin <= 0.0:
+            raise ValueError(f"margin must be in (0, 1], got {margin!r}")
+        self.allow_beyond_critical = bool(allow_beyond_critical)
+        self.setpoint = (float(initial[0]), float(initial[1]))
+        self.rejections = 0
+        self.last_reason = ""
+
+    @property
+    def total_limit_n(self) -> float:
+        return self.margin * self.critical_tension_n
+
+    def check(self, t1: float, t2: float) -> str:
+        """The reason (T1, T2) would be rejected, or '' when it is acceptable."""
+        values = []
+        for name, v in (("tendon_1", t1), ("tendon_2", t2)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                return f"{name} setpoint is not a number: {v!r}"
+            v = float(v)
+            if not math.isfinite(v):
+                return f"{name} setpoint is not finite: {v!r}"
+            if v < 0.0:
+                return f"{name} setpoint {v:g} N is negative (tendons only pull)"
+            if v > self.hard_limit_n:
+                return f"{name} setpoint {v:g} N is above the hard limit {self.hard_limit_n:g} N"
+            values.append(v)
+        total = values[0] + values[1]
+        if total > self.total_limit_n and not self.allow_beyond_critical:
+            return (f"total setpoint {total:g} N is above {self.margin:g} x T_BP = "
+                    f"{self.total_limit_n:.3f} N (T_BP = {self.critical_tension_n:.3f} N; "
+                    f"set allow_beyond_critical to cross it)")
+        return ""
+
+    def validate(self, t1: float, t2: float) -> Validation:
+        """Accept (T1, T2) or keep the previous setpoint; counts rejections."""
+        reason = self.check(t1, t2)
+        if reason:
+            self.rejections += 1
+            self.last_reason = reason
+            return Validation(False, reason, self.setpoint)
+        self.setpoint = (float(t1), float(t2))
+        return Validation(True, "accepted", self.setpoint)
+
+    def force(self, setpoint: tuple[float, float]) -> None:
+        """Set the setpoint in force without checks (the controller's own pretension)."""
+        self.setpoint = (float(setpoint[0]), float(setpoint[1]))

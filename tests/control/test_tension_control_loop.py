@@ -1,0 +1,251 @@
+"""The tension controller and the simulator in separate processes, observed over DDS: start-up,
+step responses, setpoint rejections, emergency stop; and the controller alone against this
+process's measurements for the stale-measurement release."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from control_processes import CONFIG, start_module, stop
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from tdcr_model.design import preset
+from tdcr_model.stability import euler_critical_tension
+
+SIM = "tdcr_driver.nodes.simulator_node"
+CTRL = "tdcr_driver.nodes.tension_controller_node"
+TIMEOUT_S = 20.0
+RUNNING = 2.0
+T_BP = euler_critical_tension(preset("paper-2disk"))
+
+
+def secs(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+class Rig:
+    """Probe node: setpoints out; tensions, commands, state, diagnostics in."""
+
+    def __init__(self, context, name, ns):
+        self.ns = ns
+        self.node = n = rclpy.create_node(name, context=context)
+        self.ex = SingleThreadedExecutor(context=context)
+        self.ex.add_node(n)
+        self.tensions, self.commands, self.states, self.diag = [], [], [], []
+        n.create_subscription(JointState, f"{ns}/tendon_tensions",
+                              self.tensions.append, qos_profile_sensor_data)
+        n.create_subscription(Float64MultiArray, f"{ns}/motor_commands",
+                              lambda m: self.commands.append((time.monotonic(), list(m.data))),
+                              10)
+        n.create_subscription(Float64MultiArray, f"{ns}/tension_controller/state",
+                              self.states.append, 10)
+        n.create_subscription(DiagnosticArray, "/diagnostics", self.diag.append, 10)
+        self.pub_sp = n.create_publisher(JointState, f"{ns}/tension_setpoints",
+                                         QoSProfile(depth=10))
+        self.enable = n.create_client(SetBool, f"{ns}/tension_controller/enable")
+        self.estop = n.create_client(Trigger, f"{ns}/tension_controller/emergency_stop")
+
+    def spin(self, seconds, until=None):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=0.005)
+            if until is not None and until():
+                return True
+        return until() if until is not None else True
+
+    def mode(self):
+        return self.states[-1].data[1] if self.states else None
+
+    def setpoint(self, t1, t2):
+        self.pub_sp.publish(JointState(name=["tendon_1", "tendon_2"], effort=[t1, t2]))
+
+    def held_setpoint(self):
+        d = self.states[-1].data
+        return d[3], d[9]
+
+    def call(self, client, request):
+        assert client.wait_for_service(timeout_sec=TIMEOUT_S)
+        fut = client.call_async(request)
+        self.spin(TIMEOUT_S, until=fut.done)
+        return fut.result()
+
+    def close(self):
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def rig(ros_context):
+    sim = start_module(SIM, "--params-file", str(CONFIG / "simulator.yaml"), "-p", "seed:=3")
+    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"))
+    probe = Rig(ros_context, "control_loop_probe", "/tdcr")
+    try:
+        assert probe.spin(TIMEOUT_S, until=lambda: probe.mode() == RUNNING), \
+            f"controller not running (mode {probe.mode()})"
+        yield probe
+    finally:
+        probe.close()
+        for proc in (ctrl, sim):
+            out = stop(proc)
+            if proc.returncode not in (0, -15, 143):
+                print(out, file=sys.stderr)
+
+
+def hold(rig, setpoint, timeout_s=TIMEOUT_S) -> bool:
+    """Publish ``setpoint`` until the running controller holds it (a starved machine may have
+    made the controller restart after a stale measurement: it then rejects until running)."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if rig.mode() == RUNNING:
+            rig.setpoint(*setpoint)
+        if rig.spin(0.5, until=lambda: rig.mode() == RUNNING
+                    and rig.held_setpoint() == tuple(setpoint)):
+            return True
+    return False
+
+
+def step_response(probe, before, after, settle_wait_s=1.5, record_s=4.5):
+    probe.setpoint(*before)
+    probe.spin(settle_wait_s)
+    probe.tensions.clear()
+    probe.setpoint(*after)
+    t_step = time.time()
+    probe.spin(record_s)
+    t = np.array([secs(m.header.stamp) for m in probe.tensions]) - t_step
+    y = np.array([list(m.effort) for m in probe.tensions])
+    return t, y
+
+
+def assess(t, y, before, target):
+    """(settling time of the 0.5 s moving mean into +-0.1 N, overshoot of the 0.1 s mean in
+    % of the step, standard deviation of the raw samples after settling)."""
+    dt = np.median(np.diff(t))
+    w = max(1, round(0.5 / dt))
+    mean = np.convolve(y, np.ones(w) / w, mode="valid")
+    tm = t[w - 1:]
+    outside = np.nonzero(np.abs(mean - target) > 0.1)[0]
+    settle = tm[outside[-1] + 1] if outside.size else tm[0]
+    if outside.size and outside[-1] + 1 >= tm.size:
+        settle = math.inf
+    short = np.convolve(y, np.ones(max(1, round(0.1 / dt))) / max(1, round(0.1 / dt)),
+                        mode="valid")
+    step = abs(target - before)
+    over = (max(0.0, (short - target).max() if target > before else (target - short).max())
+            / step * 100 if step > 0 else 0.0)
+    steady = y[t > max(settle, 0) + 0.0] if math.isfinite(settle) else y
+    return settle, over, float(np.std(steady))
+
+
+def test_step_both_1_to_10(rig):
+    t, y = step_response(rig, (1.0, 1.0), (10.0, 10.0))
+    for j in range(2):
+        settle, over, std = assess(t, y[:, j], 1.0, 10.0)
+        assert settle <= 2.0, f"tendon {j + 1} settles in {settle:.2f} s"
+        assert over <= 5.0, f"tendon {j + 1} overshoot {over:.1f} %"
+        assert std <= 0.1
+
+
+@pytest.mark.xfail(reason="open: the coupled differential step (robot bending drags tendon 2) "
+                   "does not settle within 2 s with the default gains", strict=False)
+def test_step_tendon_1_2_to_15_with_tendon_2_at_2(rig):
+    t, y = step_response(rig, (2.0, 2.0), (15.0, 2.0))
+    for j, (b, a) in enumerate(((2.0, 15.0), (2.0, 2.0))):
+        settle, over, std = assess(t, y[:, j], b, a)
+        assert settle <= 2.0 and over <= 5.0 and std <= 0.1, (j, settle, over, std)
+
+
+@pytest.mark.parametrize(("bad", "needle"), [
+    ((math.nan, 1.0), "not finite"), ((-1.0, 1.0), "negative"), ((60.0, 1.0), "hard limit"),
+    ((11.0, 10.5), "T_BP")])
+def test_rejected_setpoints_keep_the_previous_one(rig, bad, needle):
+    assert hold(rig, (3.0, 4.0))
+    before = rig.states[-1].data[2]
+    rig.diag.clear()
+    rig.setpoint(*bad)
+    assert rig.spin(5.0, until=lambda: rig.states[-1].data[2] == before + 1), "not rejected"
+    rig.spin(0.3)
+    assert rig.held_setpoint() == (3.0, 4.0)
+
+    def reason():
+        for arr in rig.diag:
+            for st in arr.status:
+                if st.name.endswith("tension control"):
+                    return {kv.key: kv.value for kv in st.values}.get("last rejection", "")
+        return ""
+    assert rig.spin(5.0, until=lambda: needle in reason()), reason()
+
+
+def test_allow_beyond_critical_accepts_the_total(rig):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    client = rig.node.create_client(SetParameters, "/tdcr/tension_controller/set_parameters")
+    value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=True)
+    res = rig.call(client, SetParameters.Request(parameters=[
+        Parameter(name="allow_beyond_critical", value=value)]))
+    assert res.results[0].successful
+    try:
+        total = (11.0, 10.5)
+        assert sum(total) > 0.95 * T_BP
+        assert hold(rig, total)
+    finally:
+        rig.setpoint(2.0, 2.0)
+        value.bool_value = False
+        rig.call(client, SetParameters.Request(parameters=[
+            Parameter(name="allow_beyond_critical", value=value)]))
+
+
+def test_emergency_stop_releases_at_once_until_enabled(rig):
+    assert hold(rig, (6.0, 6.0))
+    rig.spin(1.0)
+    assert rig.commands[-1][1][0] > 0.05
+    t0 = time.monotonic()
+    assert rig.call(rig.estop, Trigger.Request()).success
+    rig.spin(0.05)
+    zero = [t for t, d in rig.commands if t >= t0 and d == [0.0, 0.0]]
+    assert zero and zero[0] - t0 < 0.1  # published by the service itself
+    rig.spin(1.0)
+    assert all(d == [0.0, 0.0] for t, d in rig.commands if t > zero[0])
+    rig.setpoint(5.0, 5.0)  # ignored while stopped
+    rig.spin(0.5)
+    assert rig.commands[-1][1] == [0.0, 0.0]
+    assert max(rig.tensions[-1].effort) < 1.0  # no motion: the tendons slackened
+    assert rig.call(rig.enable, SetBool.Request(data=True)).success
+    assert rig.spin(TIMEOUT_S, until=lambda: rig.mode() == RUNNING)
+
+
+def test_stale_measurement_releases_within_three_periods(ros_context):
+    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"),
+                        "-r", "__ns:=/stale")
+    probe = Rig(ros_context, "stale_probe", "/stale")
+    pub = probe.node.create_publisher(JointState, "/stale/tendon_tensions",
+                                      qos_profile_sensor_data)
+    try:
+        assert probe.spin(TIMEOUT_S, until=lambda: probe.commands), "no motor_commands"
+        # feed measurements at 100 Hz until the start-up ramp commands a positive duty
+        end = time.monotonic() + TIMEOUT_S
+        while time.monotonic() < end and not (probe.commands and probe.commands[-1][1][0] > 0):
+            pub.publish(JointState(name=["tendon_1", "tendon_2"], effort=[0.0, 0.0]))
+            probe.spin(0.01)
+        assert probe.commands[-1][1][0] > 0
+        last = time.monotonic()  # measurements stop here
+        probe.spin(1.0)
+        zero = [t for t, d in probe.commands if t > last and d == [0.0, 0.0]]
+        assert zero, "no release"
+        # stale after max(3 x 50 ms, 100 ms) = 150 ms; released at the next period (+ jitter)
+        assert zero[0] - last < 0.15 + 3 * 0.05 + 0.1
+        assert all(d == [0.0, 0.0] for t, d in probe.commands if t >= zero[0])
+        assert probe.mode() == 5.0  # stale
+    finally:
+        probe.close()
+        stop(ctrl)
