@@ -46,7 +46,7 @@ setup(
         (os.path.join('share', PACKAGE), ['package.xml']),
         *share_tree('config', 'launch'),
     ],
-    install_requires=['tdcr_model', 'numpy', 'scipy', 'pyyaml', 'rosbags'],
+    install_requires=['tdcr_model', 'tdcr_driver', 'numpy', 'scipy', 'pyyaml', 'rosbags'],
     zip_safe=True,
     entry_points={
         'console_scripts': [
@@ -54,6 +54,7 @@ setup(
             'tdcr_replay = tdcr_softening.nodes.replay_node:main',
             'softening_node = tdcr_softening.nodes.softening_node:main',
             'tdcr = tdcr_softening.ros.tdcr_cli:main',
+            'tdcr_rig = tdcr_softening.bringup:main',
         ],
     },
 )

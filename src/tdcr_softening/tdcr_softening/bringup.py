@@ -1,0 +1,256 @@
+"""``tdcr_rig``: the whole graph with one command, a demo sequence, a live table and a summary.
+
+    tdcr_rig                      # simulator (no hardware), demo, summary, stops by itself
+    tdcr_rig --rig --port /dev/ttyACM0
+    tdcr_rig --no-record --hold 4
+
+Starts, each in its own process: the simulator (or with ``--rig`` the driver), the tension
+controller, the model node, the softening node and the recorder (a rosbag2 folder of the run).
+Then it sends the demo: theta_d = -pi/4 at three stiffness levels as in the paper's Sec. V.C,
+waits for each to settle, prints a line per second (setpoints, measured tensions, predicted and
+measured tip angle, predicted stiffness, stability margin) and a final summary, releases the
+motors (emergency stop) and stops every process. Ctrl-C does the same at any time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from tdcr_msgs_py.msg import SofteningCommand, SofteningState, StabilityMargin
+from tdcr_msgs_py.srv import SetSofteningCommand
+
+BIN = Path(sys.executable).parent
+DEMO = ((-math.pi / 4, 12.0), (-math.pi / 4, 9.0), (-math.pi / 4, 6.0))  # (theta_d, K_yy)
+
+
+def angle_of(pose: PoseStamped) -> float:
+    q = pose.pose.orientation
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+@dataclass
+class Live:
+    setpoint: tuple[float, float] | None = None
+    measured: list = field(default_factory=list)  # (t, t1, t2)
+    predicted_tip: float | None = None
+    measured_tip: list = field(default_factory=list)  # (t, theta)
+    margin: float | None = None
+    stable: bool | None = None
+    state: SofteningState | None = None
+
+
+def _processes(args, env) -> list[tuple[str, list[str]]]:
+    ros = ["--ros-args", "--log-level", "warn"]
+    hw = (["driver_node", *ros, "-p", f"port:={args.port}"] if args.rig
+          else ["simulator_node", *ros, "-p", f"time_scale:={args.time_scale}",
+                "-p", "design.friction_coefficient:=0.0"])
+    procs = [("hardware", hw),
+             ("controller", ["tension_controller", *ros]),
+             ("model", ["model_node", *ros, "-p", "design.friction_coefficient:=0.0"]),
+             ("softening", ["softening_node", *ros, "-p", "design.friction_coefficient:=0.0"])]
+    if not args.no_record:
+        procs.append(("recorder", ["tdcr_record", "-o", str(args.out)]))
+    return procs
+
+
+def _start(procs, env, log_dir: Path):
+    running = []
+    for name, cmd in procs:
+        exe = BIN / cmd[0]
+        if not exe.exists():
+            raise SystemExit(f"tdcr_rig: {cmd[0]} is not installed in {BIN}")
+        log = open(log_dir / f"{name}.log", "w")  # closed in _stop
+        running.append((name, subprocess.Popen([str(exe), *cmd[1:]], env=env, stdout=log,
+                                               stderr=subprocess.STDOUT), log))
+    return running
+
+
+def _stop(running) -> None:
+    for _, p, _ in reversed(running):
+        if p.poll() is None:
+            p.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + 10.0
+    for _, p, log in reversed(running):
+        try:
+            p.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+        log.close()
+
+
+def _call(node, ex, client, request, timeout=30.0):
+    if not client.wait_for_service(timeout_sec=timeout):
+        return None
+    fut = client.call_async(request)
+    t0 = time.monotonic()
+    while not fut.done() and time.monotonic() - t0 < timeout:
+        ex.spin_once(timeout_sec=0.05)
+    return fut.result() if fut.done() else None
+
+
+def run(args) -> int:
+    env = dict(os.environ)
+    log_dir = Path(args.logs)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    running = _start(_processes(args, env), env, log_dir)
+    rclpy.init()
+    node = rclpy.create_node("tdcr_rig")
+    ex = rclpy.executors.SingleThreadedExecutor()
+    ex.add_node(node)
+    live = Live()
+    reliable = QoSProfile(depth=50)
+    node.create_subscription(JointState, "/tdcr/tendon_tensions", lambda m: live.measured.append(
+        (time.monotonic(), *m.effort[:2])), qos_profile_sensor_data)
+    node.create_subscription(JointState, "/tdcr/tension_setpoints",
+                             lambda m: setattr(live, "setpoint", tuple(m.effort[:2])), reliable)
+    node.create_subscription(PoseStamped, "/tdcr/predicted_tip",
+                             lambda m: setattr(live, "predicted_tip", angle_of(m)), reliable)
+    node.create_subscription(PoseStamped, "/tdcr/measured_tip", lambda m: live.measured_tip.append(
+        (time.monotonic(), angle_of(m))), reliable)
+
+    def on_margin(m):
+        live.margin, live.stable = m.margin, m.stable
+
+    node.create_subscription(StabilityMargin, "/tdcr/stability_margin", on_margin, reliable)
+    node.create_subscription(SofteningState, "/tdcr/softening/state",
+                             lambda m: setattr(live, "state", m), reliable)
+    enable = node.create_client(SetBool, "/tdcr/tension_controller/enable")
+    estop = node.create_client(Trigger, "/tdcr/tension_controller/emergency_stop")
+    command = node.create_client(SetSofteningCommand, "/tdcr/softening/set_command")
+    summary = []
+    stopped_by_user = False
+    try:
+        print(f"tdcr_rig: {'rig (driver)' if args.rig else 'simulator'} graph started; logs in "
+              f"{log_dir}{'' if args.no_record else f', bag {args.out}'}")
+        # the controller starts by itself (wiring check, pretension); wait for its services
+        if not enable.wait_for_service(timeout_sec=60.0):
+            print("tdcr_rig: the tension controller did not come up", file=sys.stderr)
+            return 1
+        print(f"{'t (s)':>6} {'T1 sp':>7} {'T2 sp':>7} {'T1 meas':>8} {'T2 meas':>8} "
+              f"{'θ pred':>8} {'θ meas':>8} {'K pred':>7} {'margin':>7} stable")
+        t_start = time.monotonic()
+        for theta, k in DEMO[: args.steps]:
+            req = SetSofteningCommand.Request(command=SofteningCommand(
+                tip_angle=theta, mode=SofteningCommand.MODE_STIFFNESS, stiffness=k,
+                stiffness_direction=math.pi / 2))
+            res = _call(node, ex, command, req)
+            if res is None or not res.success:
+                print(f"tdcr_rig: command K_yy = {k} N/m rejected: "
+                      f"{'no answer' if res is None else res.message}")
+                continue
+            target = (res.tension_1, res.tension_2)
+            t_cmd = time.monotonic()
+            next_print = t_cmd
+            while True:
+                ex.spin_once(timeout_sec=0.02)
+                now = time.monotonic()
+                if now >= next_print:
+                    _print_row(now - t_start, live)
+                    next_print += 1.0
+                settled = (live.setpoint is not None
+                           and max(abs(a - b) for a, b in zip(live.setpoint, target,
+                                                              strict=True)) < 1e-6)
+                if settled and now - t_cmd > args.hold + 1.0:
+                    if _tracking_settled(live, target, now, args.hold):
+                        break
+                if now - t_cmd > args.timeout:
+                    print(f"tdcr_rig: K_yy = {k} N/m did not settle within {args.timeout} s")
+                    break
+            summary.append(_summarise(theta, k, res, live, time.monotonic(), args.hold))
+    except KeyboardInterrupt:
+        stopped_by_user = True
+    finally:
+        _call(node, ex, estop, Trigger.Request(), timeout=5.0)  # motors released
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+        _stop(running)
+    _print_summary(summary, args)
+    return 130 if stopped_by_user else (0 if len(summary) == args.steps else 1)
+
+
+def _print_row(t, live: Live) -> None:
+    sp = live.setpoint or (math.nan, math.nan)
+    me = live.measured[-1][1:] if live.measured else (math.nan, math.nan)
+    th_m = live.measured_tip[-1][1] if live.measured_tip else math.nan
+    th_p = live.predicted_tip if live.predicted_tip is not None else math.nan
+    k = live.state.predicted_stiffness if live.state and live.state.active else math.nan
+    margin = live.margin if live.margin is not None else math.nan
+    print(f"{t:6.1f} {sp[0]:7.3f} {sp[1]:7.3f} {me[0]:8.3f} {me[1]:8.3f} {th_p:8.4f} "
+          f"{th_m:8.4f} {k:7.3f} {margin:7.3f} {live.stable}", flush=True)
+
+
+def _window(samples, now, seconds):
+    return [s for s in samples if now - s[0] <= seconds]
+
+
+def _tracking_settled(live: Live, target, now, hold) -> bool:
+    w = _window(live.measured, now, hold)
+    if len(w) < 10:
+        return False
+    return all(abs(statistics.fmean(s[i + 1] for s in w) - target[i]) < 0.1 for i in (0, 1))
+
+
+def _summarise(theta, k, res, live: Live, now, hold) -> dict:
+    w = _window(live.measured, now, hold)
+    tips = [s[1] for s in _window(live.measured_tip, now, hold)]
+    return {"theta_d": theta, "k_yy": k, "t1": res.tension_1, "t2": res.tension_2,
+            "t1_measured": statistics.fmean(s[1] for s in w) if w else math.nan,
+            "t2_measured": statistics.fmean(s[2] for s in w) if w else math.nan,
+            "theta_measured": statistics.fmean(tips) if tips else math.nan,
+            "predicted_stiffness": res.predicted_stiffness}
+
+
+def _print_summary(summary, args) -> None:
+    print("\nsummary (means over the last "
+          f"{args.hold:g} s of each step; tip angle from the {'rig' if args.rig else 'simulator'})")
+    print(f"{'θ_d (rad)':>10} {'K_yy cmd':>9} {'K pred':>8} {'T1':>7} {'T2':>7} {'T1 meas':>8} "
+          f"{'T2 meas':>8} {'θ meas':>8} {'θ err (deg)':>11}")
+    for s in summary:
+        err = math.degrees(s["theta_measured"] - s["theta_d"])
+        print(f"{s['theta_d']:10.4f} {s['k_yy']:9.2f} {s['predicted_stiffness']:8.3f} "
+              f"{s['t1']:7.3f} {s['t2']:7.3f} {s['t1_measured']:8.3f} {s['t2_measured']:8.3f} "
+              f"{s['theta_measured']:8.4f} {err:11.3f}")
+    if not summary:
+        print("  (no step completed)")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="tdcr_rig", description=__doc__.splitlines()[0])
+    p.add_argument("--rig", action="store_true", help="use the driver and the real rig")
+    p.add_argument("--port", default="/dev/ttyACM0", help="serial port of the Arduino (--rig)")
+    p.add_argument("--no-record", action="store_true", help="do not record a bag")
+    p.add_argument("--out", default=None, help="bag folder (default runs/tdcr_rig_<time>)")
+    p.add_argument("--logs", default=None, help="folder for the nodes' logs")
+    p.add_argument("--steps", type=int, default=len(DEMO), choices=range(1, len(DEMO) + 1),
+                   help="how many demo steps to run")
+    p.add_argument("--hold", type=float, default=2.0, help="seconds averaged per step")
+    p.add_argument("--timeout", type=float, default=40.0, help="seconds allowed per step")
+    p.add_argument("--time-scale", type=float, default=1.0, help="simulator speed-up")
+    args = p.parse_args(argv)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    args.out = Path(args.out or Path("runs") / f"tdcr_rig_{stamp}")
+    if not args.no_record:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.logs = args.logs or str(Path(os.environ.get("TMPDIR", "/tmp")) / f"tdcr_rig_{stamp}")
+    return run(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
