@@ -1,9 +1,9 @@
 # ROS 2 Jazzy image of the TDCR stack, built with colcon the way a ROS user builds it.
 #
 #   docker build -f docker/Dockerfile -t tdcr:jazzy .       # from the repository root
-#   docker run --rm tdcr:jazzy                              # runs the model demo
+#   docker run --rm tdcr:jazzy                              # runs the simulated rig demo
 #   docker run --rm -it tdcr:jazzy bash                     # a shell with the workspace sourced
-FROM ros:jazzy
+FROM ros:jazzy-ros-base
 
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 ENV DEBIAN_FRONTEND=noninteractive \
@@ -28,6 +28,11 @@ RUN apt-get update \
     && rosdep install --from-paths src --ignore-src --rosdistro "$ROS_DISTRO" -y \
     && rm -rf /var/lib/apt/lists/*
 
+# rosbags (the recorder) has no rosdep key: from PyPI.
+RUN apt-get update && apt-get install -y --no-install-recommends python3-pip \
+    && pip3 install --break-system-packages rosbags==0.11.9 \
+    && rm -rf /var/lib/apt/lists/*
+
 # The whole repository (see .dockerignore), then the colcon build.
 COPY . src/tdcr
 RUN source "/opt/ros/$ROS_DISTRO/setup.bash" \
@@ -37,4 +42,5 @@ RUN source "/opt/ros/$ROS_DISTRO/setup.bash" \
 # Every container shell and command sees the workspace (ros_entrypoint.sh sources ROS itself).
 RUN sed --in-place --expression '$isource "/ws/install/setup.bash"' /ros_entrypoint.sh
 
-CMD ["ros2", "run", "tdcr_model", "tdcr-model", "demo"]
+# The simulated rig: the whole graph, the demo sequence and its summary.
+CMD ["ros2", "run", "tdcr_softening", "tdcr_rig", "--out", "/tmp/runs/demo"]

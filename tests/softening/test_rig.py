@@ -72,3 +72,19 @@ def test_launch_files_name_what_exists(name):
     rviz = (ROOT / "src" / "tdcr_softening" / "config" / "tdcr.rviz").read_text()
     assert set(re.findall(r"Value: (/tdcr/\w+)", rviz)) == GRAPH_TOPICS
     assert "Fixed Frame: tdcr_base" in rviz
+
+
+def test_docker_files_name_what_exists():
+    dockerfile = (ROOT / "docker" / "Dockerfile").read_text()
+    assert "FROM ros:jazzy-ros-base" in dockerfile
+    cmd = re.search(r'CMD \["ros2", "run", "(\w+)", "(\w+)"', dockerfile)
+    package, executable = cmd.groups()
+    scripts = {ep.name for ep in metadata.distribution(package).entry_points
+               if ep.group == "console_scripts"}
+    assert executable in scripts
+    compose = (ROOT / "docker" / "compose.rig.yaml").read_text()
+    launch = re.search(r'"(\w+)", "([\w.]+\.launch\.py)"', compose).groups()
+    assert (ROOT / "src" / launch[0] / "launch" / launch[1]).is_file()
+    # every package colcon builds has its package.xml
+    for pkg in ("tdcr_msgs_py", "tdcr_model", "tdcr_driver", "tdcr_softening"):
+        assert f"src/{pkg}/package.xml" in dockerfile

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import signal
 import statistics
 import subprocess
@@ -54,6 +55,26 @@ class Live:
     state: SofteningState | None = None
 
 
+PACKAGE_OF = {"driver_node": "tdcr_driver", "simulator_node": "tdcr_driver",
+              "tension_controller": "tdcr_driver", "model_node": "tdcr_model",
+              "softening_node": "tdcr_softening", "tdcr_record": "tdcr_softening"}
+
+
+def find_executable(name: str) -> Path | None:
+    """A node's executable: next to this Python (venv), on PATH, or where colcon installs it
+    (<prefix>/lib/<package>/<name>, found through the ament index)."""
+    for candidate in (BIN / name, shutil.which(name)):
+        if candidate and Path(candidate).is_file():
+            return Path(candidate)
+    try:
+        from ament_index_python.packages import get_package_prefix
+
+        path = Path(get_package_prefix(PACKAGE_OF[name])) / "lib" / PACKAGE_OF[name] / name
+    except (ImportError, LookupError, OSError):  # no ament index (a plain venv)
+        return None
+    return path if path.is_file() else None
+
+
 def _processes(args, env) -> list[tuple[str, list[str]]]:
     ros = ["--ros-args", "--log-level", "warn"]
     hw = (["driver_node", *ros, "-p", f"port:={args.port}"] if args.rig
@@ -71,9 +92,9 @@ def _processes(args, env) -> list[tuple[str, list[str]]]:
 def _start(procs, env, log_dir: Path):
     running = []
     for name, cmd in procs:
-        exe = BIN / cmd[0]
-        if not exe.exists():
-            raise SystemExit(f"tdcr_rig: {cmd[0]} is not installed in {BIN}")
+        exe = find_executable(cmd[0])
+        if exe is None:
+            raise SystemExit(f"tdcr_rig: cannot find the executable {cmd[0]}")
         log = open(log_dir / f"{name}.log", "w")  # closed in _stop
         running.append((name, subprocess.Popen([str(exe), *cmd[1:]], env=env, stdout=log,
                                                stderr=subprocess.STDOUT), log))
