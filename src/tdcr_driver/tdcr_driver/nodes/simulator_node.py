@@ -27,13 +27,11 @@ from __future__ import annotations
 import math
 import time
 
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
@@ -43,6 +41,7 @@ from std_srvs.srv import SetBool
 
 from tdcr_model import ros_convert as conv
 from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.nodes.runner import spin_node
 from tdcr_model.statics import NO_FORCE, TipForce
 
 from ..plant import RigParams, RigPlant, weight_force
@@ -245,19 +244,7 @@ class SimulatorNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = SimulatorNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    spin_node(SimulatorNode, args)
 
 
 if __name__ == "__main__":  # pragma: no cover

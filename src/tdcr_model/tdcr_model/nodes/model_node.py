@@ -25,7 +25,6 @@ import time
 import traceback
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
@@ -36,7 +35,6 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
@@ -51,6 +49,7 @@ from ..design import PRESETS, RobotDesign
 from ..stability import euler_critical_tension, stability
 from ..statics import TipForce, forward_statics, inverse_statics
 from ..stiffness import MODES, tip_stiffness, tip_stiffness_at
+from .runner import spin_node
 
 TENDON_NAMES = ("tendon_1", "tendon_2")
 DEFAULT_DESIGN = PRESETS["paper-2disk"]
@@ -454,22 +453,7 @@ def _tensions_from_joint_state(msg: JointState) -> tuple[float, float]:
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = ModelNode()
-    # single-threaded: rclpy's multi-threaded executor added ~0.4 ms to every service round
-    # trip here (bench/service_bench.py); a prediction (~2 ms with the stability criterion)
-    # and a request simply take turns
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    spin_node(ModelNode, args)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,15 +18,14 @@ from __future__ import annotations
 
 import traceback
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.nodes.runner import spin_node
 from tdcr_model.stability import euler_critical_tension
 from tdcr_model.stiffness import MODES
 from tdcr_msgs_py.msg import SofteningCommand as SofteningCommandMsg
@@ -229,19 +228,7 @@ class SofteningNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = SofteningNode()
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    spin_node(SofteningNode, args)
 
 
 if __name__ == "__main__":  # pragma: no cover
