@@ -30,7 +30,8 @@ def test_simulated_rig_runs_the_demo_and_stops_by_itself(tmp_path):
     theta_meas, err_deg = float(row[7]), float(row[8])
     assert theta_d == pytest.approx(-math.pi / 4, abs=1e-4)
     assert k_pred == pytest.approx(k_cmd, rel=0.02)  # the model's stiffness at the chosen T_d
-    assert abs(err_deg) < 2.0, out  # simulated tip angle over 2 s (issue target: 1 degree)
+    assert k_cmd == 10.0
+    assert abs(err_deg) < 1.0, out  # simulated tip angle averaged over 2 s, friction off
     assert math.isfinite(theta_meas)
     # the run was recorded and the bag is readable
     from tdcr_softening.recording import read_bag

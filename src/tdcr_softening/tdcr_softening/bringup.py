@@ -30,13 +30,14 @@ import rclpy
 from geometry_msgs.msg import PoseStamped
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState, StabilityMargin
 from tdcr_msgs_py.srv import SetSofteningCommand
 
 BIN = Path(sys.executable).parent
-DEMO = ((-math.pi / 4, 12.0), (-math.pi / 4, 9.0), (-math.pi / 4, 6.0))  # (theta_d, K_yy)
+DEMO = ((-math.pi / 4, 10.0), (-math.pi / 4, 8.0), (-math.pi / 4, 6.0))  # (theta_d, K_yy N/m)
 
 
 def angle_of(pose: PoseStamped) -> float:
@@ -53,6 +54,7 @@ class Live:
     margin: float | None = None
     stable: bool | None = None
     state: SofteningState | None = None
+    controller_mode: float | None = None  # tension_controller ~/state data[1]
 
 
 PACKAGE_OF = {"driver_node": "tdcr_driver", "simulator_node": "tdcr_driver",
@@ -151,6 +153,8 @@ def run(args) -> int:
     node.create_subscription(StabilityMargin, "/tdcr/stability_margin", on_margin, reliable)
     node.create_subscription(SofteningState, "/tdcr/softening/state",
                              lambda m: setattr(live, "state", m), reliable)
+    node.create_subscription(Float64MultiArray, "/tdcr/tension_controller/state",
+                             lambda m: setattr(live, "controller_mode", m.data[1]), reliable)
     enable = node.create_client(SetBool, "/tdcr/tension_controller/enable")
     estop = node.create_client(Trigger, "/tdcr/tension_controller/emergency_stop")
     command = node.create_client(SetSofteningCommand, "/tdcr/softening/set_command")
@@ -159,9 +163,15 @@ def run(args) -> int:
     try:
         print(f"tdcr_rig: {'rig (driver)' if args.rig else 'simulator'} graph started; logs in "
               f"{log_dir}{'' if args.no_record else f', bag {args.out}'}")
-        # the controller starts by itself (wiring check, pretension); wait for its services
+        # the controller starts by itself (wiring check, pretension); a start-up disturbed by
+        # the load of five processes starting together (a stale measurement, a transient on
+        # the other tendon) ends in FAULT: start it again once everything runs
         if not enable.wait_for_service(timeout_sec=60.0):
             print("tdcr_rig: the tension controller did not come up", file=sys.stderr)
+            return 1
+        if not _controller_running(node, ex, enable, live):
+            print("tdcr_rig: the tension controller did not finish its start-up (wiring "
+                  f"check); see {log_dir / 'controller.log'}", file=sys.stderr)
             return 1
         print(f"{'t (s)':>6} {'T1 sp':>7} {'T2 sp':>7} {'T1 meas':>8} {'T2 meas':>8} "
               f"{'θ pred':>8} {'θ meas':>8} {'K pred':>7} {'margin':>7} stable")
@@ -206,6 +216,28 @@ def run(args) -> int:
     return 130 if stopped_by_user else (0 if len(summary) == args.steps else 1)
 
 
+MODE_RUNNING, MODE_FAULT = 2.0, 3.0
+
+
+def _controller_running(node, ex, enable, live: Live, attempts: int = 3,
+                        timeout_s: float = 30.0) -> bool:
+    for attempt in range(attempts + 1):
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < timeout_s:
+            ex.spin_once(timeout_sec=0.05)
+            if live.controller_mode == MODE_RUNNING:
+                return True
+            if live.controller_mode == MODE_FAULT:
+                break
+        if attempt < attempts:
+            print(f"tdcr_rig: controller start-up failed, restarting it ({attempt + 1}/"
+                  f"{attempts})")
+            live.controller_mode = None
+            time.sleep(1.0)
+            _call(node, ex, enable, SetBool.Request(data=True), timeout=10.0)
+    return False
+
+
 def _print_row(t, live: Live) -> None:
     sp = live.setpoint or (math.nan, math.nan)
     me = live.measured[-1][1:] if live.measured else (math.nan, math.nan)
@@ -221,11 +253,16 @@ def _window(samples, now, seconds):
     return [s for s in samples if now - s[0] <= seconds]
 
 
+#: a step has settled when the mean tension over the hold window is this close to the setpoint
+SETTLED_N = 0.03
+
+
 def _tracking_settled(live: Live, target, now, hold) -> bool:
     w = _window(live.measured, now, hold)
     if len(w) < 10:
         return False
-    return all(abs(statistics.fmean(s[i + 1] for s in w) - target[i]) < 0.1 for i in (0, 1))
+    return all(abs(statistics.fmean(s[i + 1] for s in w) - target[i]) < SETTLED_N
+               for i in (0, 1))
 
 
 def _summarise(theta, k, res, live: Live, now, hold) -> dict:
