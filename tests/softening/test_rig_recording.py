@@ -1,0 +1,87 @@
+"""Recording the simulated rig: 60 s at 20 Hz control and 100 Hz tensions, the bag against an
+independent subscriber with the same QoS, then SIGTERM mid-run leaves a readable bag."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from tdcr_softening.recording import read_bag
+
+BIN = Path(sys.executable).parent
+RECORD_S = 60.0
+
+
+def _contiguous_in(part: list, whole: list) -> bool:
+    """``part`` appears in ``whole`` as one contiguous run (nothing lost, nothing added)."""
+    if not part:
+        return False
+    n = len(part)
+    return any(whole[i:i + n] == part for i in range(len(whole) - n + 1)
+               if whole[i] == part[0])
+
+
+@pytest.mark.slow
+def test_sixty_seconds_of_the_simulated_rig_are_recorded_without_loss(ros_context, tmp_path):
+    procs = [subprocess.Popen([str(BIN / name), "--ros-args", "--log-level", "warn"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+             for name in ("simulator_node", "tension_controller")]
+    node = rclpy.create_node("rig_recording_check", context=ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    tensions, commands = [], []
+    node.create_subscription(JointState, "/tdcr/tendon_tensions",
+                             lambda m: tensions.append((m.header.stamp.sec,
+                                                        m.header.stamp.nanosec)),
+                             qos_profile_sensor_data)
+    node.create_subscription(Float64MultiArray, "/tdcr/motor_commands",
+                             lambda m: commands.append(tuple(m.data)), QoSProfile(depth=1000))
+    pub = node.create_publisher(JointState, "/tdcr/tension_setpoints", QoSProfile(depth=10))
+    bag = tmp_path / "rig"
+    rec = subprocess.Popen([str(BIN / "tdcr_record"), "-o", str(bag)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < RECORD_S + 10.0:  # discovery, then the recording
+            ex.spin_once(timeout_sec=0.01)
+            if int((time.monotonic() - t0) * 20) % 20 == 0:  # a setpoint change now and then
+                k = int(time.monotonic() - t0) // 10 % 2
+                pub.publish(JointState(name=["tendon_1", "tendon_2"],
+                                       effort=[3.0 + 3.0 * k, 2.0]))
+        rec.send_signal(signal.SIGTERM)  # mid-run: the rig keeps going
+        assert rec.wait(timeout=20) == 0
+        for _ in range(50):
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+        for p in procs:
+            p.terminate()
+            p.wait(timeout=10)
+        ex.shutdown()
+        node.destroy_node()
+    data = read_bag(bag)
+    rec_t = [(m.header.stamp.sec, m.header.stamp.nanosec)
+             for _, m in data.messages["/tdcr/tendon_tensions"]]
+    rec_c = [tuple(m.data) for _, m in data.messages["/tdcr/motor_commands"]]
+    assert len(rec_t) >= 0.9 * 100 * RECORD_S  # 100 Hz tensions
+    assert len(rec_c) >= 0.9 * 20 * RECORD_S  # 20 Hz control
+    # exactly what the independent subscriber got over the bag's window, in order
+    window = [t for t in tensions if rec_t[0] <= t <= rec_t[-1]]
+    missing_in_bag = sorted(set(window) - set(rec_t))
+    missing_in_sub = sorted(set(rec_t) - set(window))
+    # best effort (sensor QoS): either side may miss a sample on a loaded machine; the counts
+    # agree to 0.1 %. Reliable topics below: exactly the same messages, in order.
+    assert len(missing_in_bag) + len(missing_in_sub) <= 0.001 * len(rec_t), (
+        len(window), len(rec_t), missing_in_bag[:5], missing_in_sub[:5])
+    assert _contiguous_in(rec_c, commands)
