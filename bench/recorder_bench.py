@@ -1,0 +1,120 @@
+"""Recorder soak: the simulated rig recorded for a long run (default 10 minutes).
+
+    python bench/recorder_bench.py [--seconds 600] [--json]
+
+Starts the simulator and the tension controller (20 Hz control, 100 Hz tensions) and the
+recorder in their own processes, subscribes independently with the same QoS, changes the
+setpoints every 10 s, SIGTERMs the recorder at the end and compares per topic: messages in the
+bag, messages the independent subscriber got inside the bag's window, and the difference
+(reliable topics must match exactly). Prints a table (or one JSON object) with the rates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src" / "tdcr_softening"))
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=600.0)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from tdcr_softening.recording import read_bag
+
+    bindir = Path(sys.executable).parent
+    procs = [subprocess.Popen([str(bindir / n), "--ros-args", "--log-level", "warn"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+             for n in ("simulator_node", "tension_controller")]
+    rclpy.init()
+    node = rclpy.create_node("recorder_bench")
+    ex = SingleThreadedExecutor()
+    ex.add_node(node)
+    got = {"/tdcr/tendon_tensions": [], "/tdcr/motor_commands": []}
+    node.create_subscription(JointState, "/tdcr/tendon_tensions", lambda m: got[
+        "/tdcr/tendon_tensions"].append((m.header.stamp.sec, m.header.stamp.nanosec)),
+        qos_profile_sensor_data)
+    node.create_subscription(Float64MultiArray, "/tdcr/motor_commands", lambda m: got[
+        "/tdcr/motor_commands"].append(tuple(m.data)), QoSProfile(depth=1000))
+    pub = node.create_publisher(JointState, "/tdcr/tension_setpoints", QoSProfile(depth=10))
+    bag = Path(tempfile.mkdtemp(prefix="tdcr-soak-")) / "bag"
+    rec = subprocess.Popen([str(bindir / "tdcr_record"), "-o", str(bag)],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    t0 = time.monotonic()
+    next_pub = t0
+    try:
+        while time.monotonic() - t0 < args.seconds + 5.0:
+            ex.spin_once(timeout_sec=0.01)
+            now = time.monotonic()
+            if now >= next_pub:  # setpoints at 2 Hz, changing every 10 s
+                next_pub += 0.5
+                k = int(now - t0) // 10
+                pub.publish(JointState(name=["tendon_1", "tendon_2"],
+                                       effort=[3.0 + 3.0 * (k % 2), 2.0]))
+        rec.send_signal(signal.SIGTERM)
+        rc = rec.wait(timeout=30)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+        for p in procs:
+            p.terminate()
+            p.wait(timeout=10)
+        ex.shutdown()
+        node.destroy_node()
+        rclpy.shutdown()
+    data = read_bag(bag)
+    rows = {}
+    for topic in got:
+        msgs = data.messages.get(topic, [])
+        if topic.endswith("tendon_tensions"):
+            keys = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in msgs]
+        else:
+            keys = [tuple(m.data) for _, m in msgs]
+        times = [t for t, _ in msgs]
+        span = (times[-1] - times[0]) * 1e-9 if len(times) > 1 else 0.0
+        if topic.endswith("tendon_tensions") and keys:
+            window = [k for k in got[topic] if keys[0] <= k <= keys[-1]]
+            diff = len(set(window) ^ set(keys))
+        else:
+            n = len(keys)
+            starts = [i for i in range(len(got[topic]) - n + 1) if got[topic][i:i + n] == keys]
+            window = got[topic][starts[0]:starts[0] + n] if starts else []
+            diff = 0 if starts else abs(len(got[topic]) - n)
+        rows[topic] = {"bag": len(keys), "subscriber_in_window": len(window),
+                       "difference": diff, "rate_hz": len(keys) / span if span else 0.0}
+    ok = rc == 0 and rows["/tdcr/motor_commands"]["difference"] == 0
+    report = {"seconds": args.seconds, "recorder_exit": rc, "rows": rows, "pass": ok,
+              "bag": str(bag)}
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"recorder soak: {args.seconds:g} s of the simulated rig (recorder exit {rc})")
+    print(f"{'topic':28} {'bag':>8} {'subscriber':>11} {'diff':>6} {'rate Hz':>8}")
+    for topic, r in rows.items():
+        print(f"{topic:28} {r['bag']:8d} {r['subscriber_in_window']:11d} {r['difference']:6d} "
+              f"{r['rate_hz']:8.2f}")
+    print(f"reliable topics identical: {'pass' if ok else 'FAIL'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
