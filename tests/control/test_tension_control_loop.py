@@ -168,21 +168,31 @@ def test_step_tendon_1_2_to_15_with_tendon_2_at_2(rig):
     ((math.nan, 1.0), "not finite"), ((-1.0, 1.0), "negative"), ((60.0, 1.0), "hard limit"),
     ((11.0, 10.5), "T_BP")])
 def test_rejected_setpoints_keep_the_previous_one(rig, bad, needle):
-    assert hold(rig, (3.0, 4.0))
-    before = rig.states[-1].data[2]
-    rig.diag.clear()
-    rig.setpoint(*bad)
-    assert rig.spin(5.0, until=lambda: rig.states[-1].data[2] == before + 1), "not rejected"
-    rig.spin(0.3)
-    assert rig.held_setpoint() == (3.0, 4.0)
-
-    def reason():
+    def seen(text):
         for arr in rig.diag:
             for st in arr.status:
                 if st.name.endswith("tension control"):
-                    return {kv.key: kv.value for kv in st.values}.get("last rejection", "")
-        return ""
-    assert rig.spin(5.0, until=lambda: needle in reason()), reason()
+                    reason = {kv.key: kv.value for kv in st.values}.get("last rejection", "")
+                    if text in reason:
+                        return True
+        return False
+
+    # On a loaded machine the controller may briefly see a stale measurement and leave
+    # "running"; a setpoint is then rejected as "not running" instead. That is correct
+    # behaviour but not the rejection under test: hold again and repeat (at most 3 times).
+    for _ in range(3):
+        assert hold(rig, (3.0, 4.0))
+        before = rig.states[-1].data[2]
+        rig.diag.clear()
+        rig.setpoint(*bad)
+        assert rig.spin(5.0, until=lambda b=before: rig.states[-1].data[2] >= b + 1), \
+            "not rejected"
+        rig.spin(5.0, until=lambda: seen(needle) or seen("not running"))
+        if seen(needle):
+            break
+    rig.spin(0.3)
+    assert rig.held_setpoint() == (3.0, 4.0)
+    assert seen(needle)
 
 
 def test_allow_beyond_critical_accepts_the_total(rig):

@@ -10,7 +10,7 @@
       second_moment_m4: 5.27e-13   # I (m^4)
     control_rate_hz: 20.0          # (Hz); 100-200 Hz work too
     gains:
-      kp: 0.03                     # (duty/N); 0.01 left a slow ~3 s oscillation when a tendon
+      kp: 0.02                     # (duty/N); 0.01 left a slow ~3 s oscillation when a tendon
                                    # is nearly slack (coupled tendon paths)
       ki: 0.08                     # (duty/(N s))
       feed_forward: 0.0167         # (duty/N) = 0.9 / stall tension at full duty (54 N)

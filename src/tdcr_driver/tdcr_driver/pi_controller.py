@@ -65,7 +65,7 @@ class PIGains:
         Largest change of the duty per second (1/s), > 0 (``inf`` = no rate limit).
     """
 
-    kp: float = 0.03
+    kp: float = 0.02
     ki: float = 0.08
     feed_forward: float = 0.0
     duty_min: float = -0.5
