@@ -155,8 +155,6 @@ def test_step_both_1_to_10(rig):
         assert std <= 0.1
 
 
-@pytest.mark.xfail(reason="open: the coupled differential step (robot bending drags tendon 2) "
-                   "does not settle within 2 s with the default gains", strict=False)
 def test_step_tendon_1_2_to_15_with_tendon_2_at_2(rig):
     t, y = step_response(rig, (2.0, 2.0), (15.0, 2.0))
     for j, (b, a) in enumerate(((2.0, 15.0), (2.0, 2.0))):

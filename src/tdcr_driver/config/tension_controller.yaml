@@ -14,6 +14,10 @@
                                    # is nearly slack (coupled tendon paths)
       ki: 0.08                     # (duty/(N s))
       feed_forward: 0.0167         # (duty/N) = 0.9 / stall tension at full duty (54 N)
+      # differential mode T1 - T2 (the robot bending, ~30x more compliant than the common
+      # mode): higher gains settle a 2 -> 15 N step of one tendon in ~1.3 s (0.02/0.08: > 6 s)
+      kp_differential: 0.15        # (duty/N)
+      ki_differential: 0.6         # (duty/(N s))
     limits:
       duty_min: -0.5               # (-)
       duty_max: 1.0                # (-)
@@ -30,4 +34,5 @@
       duty_rate_per_s: 0.1         # (1/s)
       max_duty: 0.3                # (-)
       rise_n: 0.5                  # (N)
+      margin_n: 0.25               # more than the other tendon's rise (N)
     diagnostics_period_s: 1.0      # (s)

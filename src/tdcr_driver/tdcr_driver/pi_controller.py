@@ -17,6 +17,25 @@ tension setpoint and the measured tension (N):
   start-up ramp's), the first update sets the integrator so the output continues from that duty.
 * **Feed-forward** ``ff`` (duty per N, e.g. 1 / stall tension at full duty): optional (0 = off).
 
+**Both tendons together** (:class:`TensionPairPI`, what the node runs): the two tendons are
+coupled through the robot. Their paths share the backbone, so the common mode (both tensions
+together, ``T1 + T2``) is as stiff as the tendons themselves while the differential mode
+(``T1 - T2``, which bends the robot) is compliant: on the paper's 2-disk robot a tendon path
+shortens by c = 0.78 mm per N of ``T1 - T2`` against 0.05 mm/N of tendon stretch, so with the
+motors' back-EMF damping the differential mode is ~30x slower (time constant ~1.2 s against
+~0.04 s). Independent per-tendon PIs must keep their gain low for the fast common mode and then
+settle a differential step (tendon 1 2 -> 15 N, tendon 2 held at 2 N) in several seconds.
+:class:`TensionPairPI` therefore applies the PI law to the common and differential errors,
+
+    e_c = (e_1 + e_2) / 2,    e_d = (e_1 - e_2) / 2
+    u_1 = ff T_set,1 + kp e_c + I_c + kp_d e_d + I_d
+    u_2 = ff T_set,2 + kp e_c + I_c - kp_d e_d - I_d
+
+with their own gains (``kp``/``ki`` for the common mode, ``kp_differential``/``ki_differential``
+for the differential one); with equal gains this is exactly two independent per-tendon PIs
+(``u_j = ff T_set,j + kp e_j + I_j``). Saturation and the rate limit act per tendon on the duty;
+a mode's integrator is held while a limited duty would be pushed further by it.
+
 Time is injected: :meth:`TensionPI.update` takes ``dt_s``; nothing here reads a clock.
 
 :class:`SetpointValidator` rejects setpoints that are not finite, negative, above the hard limit
@@ -30,7 +49,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-__all__ = ["PIGains", "PIState", "SetpointValidator", "TensionPI", "Validation"]
+__all__ = ["PIGains", "PIState", "SetpointValidator", "TensionPI", "TensionPairPI", "Validation"]
 
 #: Default per-tendon hard tension limit (N): below the motors' 50 N, as the driver's.
 HARD_LIMIT_N = 45.0
@@ -54,9 +73,12 @@ class PIGains:
     Attributes
     ----------
     kp : float
-        Proportional gain (duty per N), >= 0.
+        Proportional gain (duty per N), >= 0 (of the common mode in :class:`TensionPairPI`).
     ki : float
-        Integral gain (duty per N s), >= 0.
+        Integral gain (duty per N s), >= 0 (of the common mode in :class:`TensionPairPI`).
+    kp_differential, ki_differential : float or None
+        Gains of the differential mode in :class:`TensionPairPI` (duty per N, per N s), >= 0;
+        None = ``kp`` / ``ki`` (independent per-tendon PIs). :class:`TensionPI` ignores them.
     feed_forward : float
         Feed-forward gain (duty per N of setpoint), >= 0; 0 switches it off.
     duty_min, duty_max : float
@@ -71,10 +93,15 @@ class PIGains:
     duty_min: float = -0.5
     duty_max: float = 1.0
     duty_rate_per_s: float = 2.0
+    kp_differential: float | None = None
+    ki_differential: float | None = None
 
     def __post_init__(self) -> None:
         _real("kp", self.kp, 0.0)
         _real("ki", self.ki, 0.0)
+        for name in ("kp_differential", "ki_differential"):
+            if getattr(self, name) is not None:
+                _real(name, getattr(self, name), 0.0)
         _real("feed_forward", self.feed_forward, 0.0)
         _real("duty_min", self.duty_min, -1.0, 0.0)
         _real("duty_max", self.duty_max, 0.0, 1.0)
@@ -85,6 +112,13 @@ class PIGains:
 
     def with_overrides(self, **changes) -> PIGains:
         return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+    @property
+    def differential(self) -> tuple[float, float]:
+        """(kp, ki) of the differential mode (the common-mode gains when not set)."""
+        kp = self.kp if self.kp_differential is None else self.kp_differential
+        ki = self.ki if self.ki_differential is None else self.ki_differential
+        return float(kp), float(ki)
 
 
 @dataclass(frozen=True)
@@ -169,6 +203,112 @@ class TensionPI:
                              integrator=self._integrator, feed_forward=ff, command=duty,
                              saturated=limited)
         return duty
+
+
+def _check_pair(name: str, values) -> tuple[float, float]:
+    try:
+        a, b = values
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair (tendon_1, tendon_2), got {values!r}") from None
+    return _real(f"{name}[0]", a), _real(f"{name}[1]", b)
+
+
+class TensionPairPI:
+    """PI control of both tendons in common/differential coordinates (module docstring).
+
+    ``update(setpoints_n, measured_n, dt_s) -> (duty_1, duty_2)``; :attr:`states` holds a
+    :class:`PIState` per tendon, its ``integrator`` being the tendon's share ``I_c +/- I_d``.
+    """
+
+    #: Sign of the differential mode in each tendon's duty.
+    _SIGN = (1.0, -1.0)
+
+    def __init__(self, gains: PIGains | None = None) -> None:
+        self.gains = gains or PIGains()
+        self._integrators = [0.0, 0.0]  # common, differential
+        self._commands = [0.0, 0.0]
+        self._bumpless = True
+        self.states = (PIState(), PIState())
+
+    @property
+    def commands(self) -> tuple[float, float]:
+        """The last duty outputs."""
+        return self._commands[0], self._commands[1]
+
+    @property
+    def integrators(self) -> tuple[float, float]:
+        """Each tendon's integral term (duty): ``I_c + I_d``, ``I_c - I_d``."""
+        ic, idf = self._integrators
+        return ic + idf, ic - idf
+
+    def set_gains(self, gains: PIGains) -> None:
+        """New gains, bumpless: the integrators are re-based so the outputs do not jump."""
+        self.gains = gains
+        self._bumpless = True
+
+    def reset(self, commands=(0.0, 0.0)) -> None:
+        """Restart from the duties applied now: the next update is bumpless."""
+        g = self.gains
+        c = _check_pair("commands", commands)
+        self._commands = [min(max(v, g.duty_min), g.duty_max) for v in c]
+        self._integrators = [0.0, 0.0]
+        self._bumpless = True
+        self.states = tuple(PIState(command=v) for v in self._commands)
+
+    def update(self, setpoints_n, measured_n, dt_s: float) -> tuple[float, float]:
+        """One control step of both tendons: duties in ``[duty_min, duty_max]``.
+
+        Parameters
+        ----------
+        setpoints_n, measured_n : (float, float)
+            Tension setpoints and measurements (N) of tendon_1 and tendon_2, finite.
+        dt_s : float
+            Time since the previous update (s), > 0.
+        """
+        sp = _check_pair("setpoints_n", setpoints_n)
+        meas = _check_pair("measured_n", measured_n)
+        dt = _real("dt_s", dt_s, 0.0)
+        if dt <= 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        g = self.gains
+        kp_d, ki_d = g.differential
+        err = (sp[0] - meas[0], sp[1] - meas[1])
+        e_c, e_d = 0.5 * (err[0] + err[1]), 0.5 * (err[0] - err[1])
+        ff = (g.feed_forward * sp[0], g.feed_forward * sp[1])
+        if self._bumpless:
+            # integrators such that both outputs equal the duties applied now
+            rest = [self._commands[j] - ff[j] - g.kp * e_c - self._SIGN[j] * kp_d * e_d
+                    for j in range(2)]
+            self._integrators = [0.5 * (rest[0] + rest[1]), 0.5 * (rest[0] - rest[1])]
+            self._bumpless = False
+        i_c, i_d = self._integrators
+        u = [ff[j] + g.kp * e_c + i_c + self._SIGN[j] * (kp_d * e_d + i_d) for j in range(2)]
+        step = g.duty_rate_per_s * dt
+        duty, excess = [], []
+        for j in range(2):
+            sat = min(max(u[j], g.duty_min), g.duty_max)
+            d = min(max(sat, self._commands[j] - step), self._commands[j] + step)
+            duty.append(d)
+            excess.append(u[j] - d)  # > 0: held back from above
+        limited = [excess[j] != 0.0 for j in range(2)]
+
+        # conditional integration per mode: hold it while a limited duty would be pushed
+        # further in the direction it is held back
+        def pushes(mode_sign, error):
+            return any(limited[j] and excess[j] * mode_sign[j] * error > 0.0 for j in range(2))
+
+        bound = max(abs(g.duty_min), abs(g.duty_max))
+        if not pushes((1.0, 1.0), e_c):
+            self._integrators[0] = min(max(i_c + g.ki * e_c * dt, g.duty_min), g.duty_max)
+        if not pushes(self._SIGN, e_d):
+            self._integrators[1] = min(max(i_d + ki_d * e_d * dt, -bound), bound)
+        self._commands = duty
+        shares = self.integrators
+        self.states = tuple(
+            PIState(setpoint_n=sp[j], measured_n=meas[j], error_n=err[j],
+                    integrator=shares[j], feed_forward=ff[j], command=duty[j],
+                    saturated=limited[j]) for j in range(2))
+        return duty[0], duty[1]
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,5 @@
-"""The tension controller node: a PI loop per tendon between setpoints and the driver.
+"""The tension controller node: PI tension control of both tendons between setpoints and the
+driver.
 
 Node ``tension_controller`` in namespace ``/tdcr`` (all names remappable):
 
@@ -12,6 +13,11 @@ Node ``tension_controller`` in namespace ``/tdcr`` (all names remappable):
   ``/diagnostics`` (mode, rejections with the last reason, loop period);
 * services ``~/enable`` (std_srvs/SetBool) and ``~/emergency_stop`` (std_srvs/Trigger).
 
+Control law: :class:`~tdcr_driver.pi_controller.TensionPairPI`, the PI law on the common and
+differential tension errors with gains ``gains.kp``/``gains.ki`` (common mode) and
+``gains.kp_differential``/``gains.ki_differential`` (the robot-bending mode, ~30x more compliant
+on the paper's robot); equal gains make it two independent per-tendon PIs.
+
 Safety: a setpoint that is not finite, negative, above ``limits.hard_limit_n`` or whose total
 exceeds ``limits.critical_margin`` x T_BP (eq. (13), of the ``design.*`` parameters) is rejected
 with a logged reason (unless ``allow_beyond_critical``) and the last good one holds
@@ -19,8 +25,11 @@ with a logged reason (unless ``allow_beyond_critical``) and the last good one ho
 RUNNING. A measurement older than max(3 periods, ``stale_timeout_min_s``) releases the motors
 (duty 0) with an error until measurements return. The emergency stop releases at once and holds
 until re-enabled. At start-up (and on every enable) each tendon in turn gets a slowly rising
-duty until its own measured tension rises by ``wiring_check.rise_n`` (the wiring check: a
-rise on the other tendon, a fall, or no rise up to ``wiring_check.max_duty`` is a FAULT), then
+duty until its own measured tension rises by ``wiring_check.rise_n`` and by
+``wiring_check.margin_n`` more than the other tendon's (the wiring check; the tendons are
+coupled through the robot, so pulling one also loads the other, a little less, until the other
+motor's gear slips). Judged on the mean of the last ``WIRING_SAMPLES`` new measurements: the
+other tendon rising more, a fall, or no pass up to ``wiring_check.max_duty`` is a FAULT. Then
 both are brought to ``startup.pretension_n`` under PI before setpoints are accepted.
 
 ``~/state`` layout: ``layout.data_offset = 3``; ``data[0:3] = [loop_period_s, mode,
@@ -45,7 +54,7 @@ from tdcr_model.design import PRESETS, RobotDesign
 from tdcr_model.nodes.runner import spin_node
 from tdcr_model.stability import euler_critical_tension
 
-from ..pi_controller import PIGains, SetpointValidator, TensionPI
+from ..pi_controller import PIGains, SetpointValidator, TensionPairPI, TensionPI
 
 TENDON_NAMES = ("tendon_1", "tendon_2")
 DEFAULT_DESIGN = PRESETS["paper-2disk"]
@@ -58,9 +67,13 @@ STATE_FIELDS = ("setpoint_n", "measured_n", "error_n", "integrator", "feed_forwa
 STATE_OFFSET = 3
 GAIN_PARAMS = {"gains.kp": "kp", "gains.ki": "ki", "gains.feed_forward": "feed_forward",
                "limits.duty_min": "duty_min", "limits.duty_max": "duty_max",
-               "limits.duty_rate_per_s": "duty_rate_per_s"}
+               "limits.duty_rate_per_s": "duty_rate_per_s",
+               "gains.kp_differential": "kp_differential",
+               "gains.ki_differential": "ki_differential"}
 #: Pretension is reached when both errors are below this (N) ...
 PRETENSION_TOLERANCE_N = 0.25
+#: The wiring check judges the mean of this many new measurements (noise 0.05 N -> ~0.02 N).
+WIRING_SAMPLES = 5
 
 
 def _range(low, high):
@@ -95,7 +108,9 @@ class TensionControllerNode(Node):
         self.design = RobotDesign(**{f: gp(f"design.{f}").value for f in DESIGN_FIELDS})
         self.critical_tension_n = euler_critical_tension(self.design)
         self.gains = self._gains_from({})
+        # per-tendon PIs for the start-up (one tendon at a time), the pair once running
         self.pis = [TensionPI(self.gains), TensionPI(self.gains)]
+        self.pair = TensionPairPI(self.gains)
         self.validator = SetpointValidator(
             self.critical_tension_n, gp("limits.hard_limit_n").value,
             gp("limits.critical_margin").value, gp("allow_beyond_critical").value)
@@ -107,6 +122,7 @@ class TensionControllerNode(Node):
         self.command = (0.0, 0.0)
         self._measured: tuple[float, float] | None = None
         self._measured_at = None
+        self._samples = 0
         self._last_tick = None
         self.loop_period_s = math.nan
         self._startup: dict = {}
@@ -147,6 +163,10 @@ class TensionControllerNode(Node):
         declare("gains.ki", g.ki, "integral gain (duty/(N s))", low=0.0, high=10.0)
         declare("gains.feed_forward", 1.0 / 54.0, "feed-forward (duty/N; 1/stall tension)",
                 low=0.0, high=1.0)
+        declare("gains.kp_differential", 0.15, "proportional gain of the differential mode "
+                "(T1 - T2) (duty/N)", low=0.0, high=1.0)
+        declare("gains.ki_differential", 0.6, "integral gain of the differential mode "
+                "(duty/(N s))", low=0.0, high=10.0)
         declare("limits.duty_min", g.duty_min, "lowest duty (-)", low=-1.0, high=0.0)
         declare("limits.duty_max", g.duty_max, "highest duty (-)", low=0.0, high=1.0)
         declare("limits.duty_rate_per_s", g.duty_rate_per_s, "duty rate limit (1/s)",
@@ -169,6 +189,8 @@ class TensionControllerNode(Node):
                 high=1.0)
         declare("wiring_check.rise_n", 0.5, "tension rise that passes the wiring check (N)",
                 low=0.01, high=10.0)
+        declare("wiring_check.margin_n", 0.25, "the checked tendon must rise this much more "
+                "than the other (N)", low=0.0, high=10.0)
         declare("diagnostics_period_s", 1.0, "period of /diagnostics (s)", read_only=True,
                 low=0.05, high=60.0)
 
@@ -187,6 +209,7 @@ class TensionControllerNode(Node):
             self.gains = gains
             for pi in self.pis:
                 pi.set_gains(gains)
+            self.pair.set_gains(gains)
         for p in params:
             if p.name == "limits.hard_limit_n":
                 self.validator.hard_limit_n = float(p.value)
@@ -215,6 +238,7 @@ class TensionControllerNode(Node):
         if all(math.isfinite(v) for v in t):
             self._measured = t
             self._measured_at = self.get_clock().now()
+            self._samples += 1
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
@@ -264,13 +288,16 @@ class TensionControllerNode(Node):
         self._send((0.0, 0.0))
         for pi in self.pis:
             pi.reset(0.0)
+        self.pair.reset((0.0, 0.0))
 
     def _start(self) -> None:
         self.mode, self.message = "startup", "wiring check of tendon_1"
         self.setpoint = (0.0, 0.0)
-        self._startup = {"tendon": 0, "duty": 0.0, "baseline": None, "t": 0.0, "passed": []}
+        self._startup = {"tendon": 0, "duty": 0.0, "baseline": None, "t": 0.0, "passed": [],
+                         "window": [], "seen": self._samples}
         for pi in self.pis:
             pi.reset(0.0)
+        self.pair.reset((0.0, 0.0))
 
     def _fault(self, message: str) -> None:
         self._release("fault", message)
@@ -308,8 +335,7 @@ class TensionControllerNode(Node):
             if max(m) > limit:
                 self._fault(f"measured tension {max(m):.2f} N above the hard limit {limit:g} N")
             else:
-                self._send([pi.update(sp, mv, dt)
-                            for pi, sp, mv in zip(self.pis, self.setpoint, m, strict=True)])
+                self._send(self.pair.update(self.setpoint, m, dt))
         else:
             self._send((0.0, 0.0))
         self._publish_state()
@@ -321,22 +347,31 @@ class TensionControllerNode(Node):
         k = st["tendon"]
         if k < 2:
             other = 1 - k
+            if self._samples != st["seen"]:  # judge new measurements only
+                st["seen"] = self._samples
+                st["window"] = (st["window"] + [m])[-WIRING_SAMPLES:]
             if st["baseline"] is None:
-                st["baseline"] = m
-            rise = [m[j] - st["baseline"][j] for j in range(2)]
+                if len(st["window"]) < WIRING_SAMPLES:
+                    return self._send((0.0, 0.0) if not st["passed"] else
+                                      [self.pis[0].update(pretension, m[0], dt), 0.0])
+                st["baseline"] = tuple(sum(w[j] for w in st["window"]) / WIRING_SAMPLES
+                                       for j in range(2))
+            mean = [sum(w[j] for w in st["window"]) / len(st["window"]) for j in range(2)]
+            rise = [mean[j] - st["baseline"][j] for j in range(2)]
             need = gp("wiring_check.rise_n").value
+            margin = gp("wiring_check.margin_n").value
             max_duty = gp("wiring_check.max_duty").value
-            if rise[k] >= need:
+            if rise[k] >= need and rise[k] >= rise[other] + margin:
                 self.get_logger().info(f"wiring check of {TENDON_NAMES[k]} passed at duty "
                                        f"{st['duty']:.3f}")
                 st["passed"].append(k)
                 self.pis[k].reset(st["duty"])
-                st.update(tendon=k + 1, duty=0.0, baseline=None, t=0.0)
+                st.update(tendon=k + 1, duty=0.0, baseline=None, t=0.0, window=[])
                 self.message = "wiring check of tendon_2" if k == 0 else "pretension"
             elif rise[k] <= -need:
                 return self._fault(f"wiring check: positive duty lowered {TENDON_NAMES[k]}'s "
                                    f"tension by {-rise[k]:.2f} N (motor polarity reversed?)")
-            elif k == 0 and rise[other] >= need:
+            elif k == 0 and rise[other] >= need and rise[other] >= rise[k] + margin:
                 return self._fault(f"wiring check: duty on motor 1 raised {TENDON_NAMES[other]}"
                                    f" instead of {TENDON_NAMES[k]} (motors crossed?)")
             elif st["duty"] >= max_duty:
@@ -358,6 +393,7 @@ class TensionControllerNode(Node):
         self._send([pi.update(pretension, mv, dt) for pi, mv in zip(self.pis, m, strict=True)])
         if all(abs(mv - pretension) < PRETENSION_TOLERANCE_N for mv in m):
             self.mode, self.message = "running", "running"
+            self.pair.reset(self.command)  # bumpless hand-over to the pair controller
             self.setpoint = (pretension, pretension)
             self.validator.force(self.setpoint)
             self.get_logger().info(f"start-up done: pretension {pretension:g} N, running")
@@ -373,9 +409,11 @@ class TensionControllerNode(Node):
         data = [self.loop_period_s if math.isfinite(self.loop_period_s) else 0.0,
                 MODES[self.mode], float(self.validator.rejections)]
         m = self._measured or (0.0, 0.0)
-        for j, pi in enumerate(self.pis):
+        states = (self.pair.states if self.mode == "running"
+                  else tuple(pi.state for pi in self.pis))
+        for j, st in enumerate(states):
             sp = self.setpoint[j]
-            data += [sp, m[j], sp - m[j], pi.integrator, pi.state.feed_forward, self.command[j]]
+            data += [sp, m[j], sp - m[j], st.integrator, st.feed_forward, self.command[j]]
         msg.data = data
         self._pub_state.publish(msg)
 
