@@ -74,6 +74,12 @@ GAIN_PARAMS = {"gains.kp": "kp", "gains.ki": "ki", "gains.feed_forward": "feed_f
 PRETENSION_TOLERANCE_N = 0.25
 #: The wiring check judges the mean of this many new measurements (noise 0.05 N -> ~0.02 N).
 WIRING_SAMPLES = 5
+#: ... from a baseline taken once the tensions are steady: the means over two consecutive
+#: ``WIRING_STEADY_S`` halves of the last measurements differ by less than ``WIRING_STEADY_N``
+#: (a drift below 0.2 N/s; after an emergency stop at 10 N a released tendon relaxes for
+#: seconds, and that fall must not read as a reversed motor).
+WIRING_STEADY_S = 0.5
+WIRING_STEADY_N = 0.1
 
 
 def _range(low, high):
@@ -347,16 +353,31 @@ class TensionControllerNode(Node):
         k = st["tendon"]
         if k < 2:
             other = 1 - k
+            now_s = self.get_clock().now().nanoseconds * 1e-9
             if self._samples != st["seen"]:  # judge new measurements only
                 st["seen"] = self._samples
-                st["window"] = (st["window"] + [m])[-WIRING_SAMPLES:]
+                st["window"] = [w for w in st["window"] if w[0] >= now_s - 2 * WIRING_STEADY_S]
+                st["window"].append((now_s, m))
+            win = st["window"]
+            last = [w[1] for w in win[-WIRING_SAMPLES:]]
+            mean = [sum(v[j] for v in last) / max(1, len(last)) for j in range(2)]
             if st["baseline"] is None:
-                if len(st["window"]) < WIRING_SAMPLES:
+                st["t"] += dt
+                early = [w[1] for w in win if w[0] < now_s - WIRING_STEADY_S]
+                late = [w[1] for w in win if w[0] >= now_s - WIRING_STEADY_S]
+                steady = (len(win) >= 2 * WIRING_SAMPLES and len(early) >= WIRING_SAMPLES
+                          and len(late) >= WIRING_SAMPLES
+                          and win[0][0] <= now_s - 1.8 * WIRING_STEADY_S and all(
+                              abs(sum(v[j] for v in late) / len(late)
+                                  - sum(v[j] for v in early) / len(early)) < WIRING_STEADY_N
+                              for j in range(2)))
+                if not steady:
+                    if st["t"] > gp("startup.timeout_s").value:
+                        return self._fault(f"wiring check: the tensions did not settle within "
+                                           f"{gp('startup.timeout_s').value:g} s (released)")
                     return self._send((0.0, 0.0) if not st["passed"] else
                                       [self.pis[0].update(pretension, m[0], dt), 0.0])
-                st["baseline"] = tuple(sum(w[j] for w in st["window"]) / WIRING_SAMPLES
-                                       for j in range(2))
-            mean = [sum(w[j] for w in st["window"]) / len(st["window"]) for j in range(2)]
+                st["baseline"], st["t"] = tuple(mean), 0.0
             rise = [mean[j] - st["baseline"][j] for j in range(2)]
             need = gp("wiring_check.rise_n").value
             margin = gp("wiring_check.margin_n").value
