@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ShapeErrors", "extract_backbone", "load_point_cloud", "shape_errors",
-           "tip_orientation"]
+__all__ = ["ShapeErrors", "extract_backbone", "load_point_cloud", "points_from_pointcloud2",
+           "shape_errors", "tip_orientation"]
 
 
 def load_point_cloud(path) -> np.ndarray:
@@ -75,6 +75,62 @@ def _read_ascii_ply(path: Path) -> np.ndarray:
     cols = [props.index(c) for c in ("x", "y", "z") if c in props]
     data = np.array([[float(v) for v in lines[start + i].split()] for i in range(count)])
     return data[:, cols]
+
+
+#: sensor_msgs/PointField datatypes -> numpy type characters (the ROS constants).
+POINTFIELD_DTYPES = {1: "i1", 2: "u1", 3: "i2", 4: "u2", 5: "i4", 6: "u4", 7: "f4", 8: "f8"}
+
+
+def points_from_pointcloud2(data, fields, point_step: int, width: int, height: int = 1,
+                            is_bigendian: bool = False, row_step: int | None = None,
+                            ) -> np.ndarray:
+    """Points (M, 3) in m from the fields of a sensor_msgs/PointCloud2 (no ROS needed).
+
+    ``data`` is the byte buffer (bytes or a uint8 array); ``fields`` a sequence of PointField
+    records (objects or mappings with ``name``, ``offset``, ``datatype``); ``x``, ``y``, ``z``
+    are read at their offsets within each ``point_step``-byte point, ``height`` rows of
+    ``width`` points each ``row_step`` bytes long (default ``width * point_step``). Points
+    with a non-finite coordinate (invalid returns of a non-dense cloud) are dropped.
+    """
+    def attr(f, name):
+        return f[name] if isinstance(f, dict) else getattr(f, name)
+
+    by_name = {attr(f, "name"): f for f in fields}
+    missing = [c for c in ("x", "y", "z") if c not in by_name]
+    if missing:
+        raise ValueError(f"fields lack {', '.join(missing)}; has {', '.join(by_name) or 'none'}")
+    for name, value in (("point_step", point_step), ("width", width), ("height", height)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+    row_step = width * point_step if row_step is None else int(row_step)
+    if row_step < width * point_step:
+        raise ValueError(f"row_step {row_step} < width * point_step = {width * point_step}")
+    buf = np.frombuffer(bytes(data) if not isinstance(data, np.ndarray) else data.tobytes(),
+                        dtype=np.uint8)
+    if buf.size < height * row_step:
+        raise ValueError(f"data holds {buf.size} bytes, height * row_step needs "
+                         f"{height * row_step}")
+    order = ">" if is_bigendian else "<"
+    formats, offsets = [], []
+    for c in ("x", "y", "z"):
+        f = by_name[c]
+        kind = POINTFIELD_DTYPES.get(int(attr(f, "datatype")))
+        if kind is None:
+            raise ValueError(f"field {c} has unknown datatype {attr(f, 'datatype')!r}")
+        off = int(attr(f, "offset"))
+        if off < 0 or off + np.dtype(kind).itemsize > point_step:
+            raise ValueError(f"field {c} at offset {off} does not fit in point_step "
+                             f"{point_step}")
+        formats.append(order + kind)
+        offsets.append(off)
+    if width * height == 0:
+        return np.zeros((0, 3))
+    dtype = np.dtype({"names": ["x", "y", "z"], "formats": formats, "offsets": offsets,
+                      "itemsize": point_step})
+    rows = buf[:height * row_step].reshape(height, row_step)[:, :width * point_step]
+    rec = np.ascontiguousarray(rows).view(dtype).reshape(-1)
+    pts = np.column_stack([rec["x"], rec["y"], rec["z"]]).astype(float)
+    return pts[np.all(np.isfinite(pts), axis=1)]
 
 
 def extract_backbone(points, length_m: float, num_nodes: int,

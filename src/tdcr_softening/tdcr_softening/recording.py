@@ -208,19 +208,24 @@ def _used_types(fields) -> Iterator[str]:
 
 # ---------------------------------------------------------------------------- writing
 class BagWriter:
-    """A rosbag2 folder being written: MCAP storage, ``metadata.yaml`` written by ``close``.
+    """A rosbag2 folder being written: MCAP storage (or ``storage='sqlite3'``),
+    ``metadata.yaml`` written by ``close``.
 
     ``path`` must not exist yet. Messages are the serialized CDR bytes as received from DDS
     (``raw=True`` subscriptions) with their receive time in ns since the epoch. ``close`` must
     run for the bag to be complete (the MCAP summary and metadata.yaml are written there).
     """
 
-    def __init__(self, path: str | os.PathLike, registry: TypeRegistry | None = None):
+    def __init__(self, path: str | os.PathLike, registry: TypeRegistry | None = None,
+                 storage: str = 'mcap'):
         self.path = Path(path)
         self.registry = registry or TypeRegistry()
+        plugins = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+        if storage not in plugins:
+            raise ValueError(f"storage must be one of {', '.join(plugins)}, got {storage!r}")
         try:
             self._writer = Writer(self.path, version=BAG_VERSION,
-                                  storage_plugin=StoragePlugin.MCAP)
+                                  storage_plugin=plugins[storage])
         except WriterError as exc:
             raise RecordingError(f'cannot write bag {self.path}: {exc}') from None
         self._connections: dict[str, object] = {}
