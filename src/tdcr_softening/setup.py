@@ -46,7 +46,8 @@ setup(
         (os.path.join('share', PACKAGE), ['package.xml']),
         *share_tree('config', 'launch'),
     ],
-    install_requires=['tdcr_model', 'tdcr_driver', 'numpy', 'scipy', 'pyyaml', 'rosbags'],
+    install_requires=['tdcr_model', 'tdcr_driver', 'numpy', 'scipy', 'pyyaml', 'rosbags',
+                      'matplotlib'],
     zip_safe=True,
     entry_points={
         'console_scripts': [
@@ -55,6 +56,7 @@ setup(
             'softening_node = tdcr_softening.nodes.softening_node:main',
             'tdcr = tdcr_softening.ros.tdcr_cli:main',
             'tdcr_rig = tdcr_softening.bringup:main',
+            'tdcr_analyze = tdcr_softening.analyze_cli:main',
         ],
     },
 )
