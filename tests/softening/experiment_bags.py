@@ -41,17 +41,19 @@ def pose(t_s, x, y):
     return STORE.serialize_cdr(m, POSE)
 
 
-def wrench(t_s, fx, fy):
+def wrench(t_s, fx, fy, frame="tdcr_base"):
     v3 = T["geometry_msgs/msg/Vector3"]
-    m = T[WRENCH](header=header(t_s), wrench=T["geometry_msgs/msg/Wrench"](
+    m = T[WRENCH](header=header(t_s, frame), wrench=T["geometry_msgs/msg/Wrench"](
         force=v3(x=float(fx), y=float(fy), z=0.0), torque=v3(x=0.0, y=0.0, z=0.0)))
     return STORE.serialize_cdr(m, WRENCH)
 
 
 def joints(t_s, t1, t2, names=("tendon_1", "tendon_2")):
+    """JointState with tendon_1 = t1, tendon_2 = t2, listed in the order of ``names``."""
+    value = {"tendon_1": float(t1), "tendon_2": float(t2)}
     m = T[JOINTS](header=header(t_s, ""), name=list(names),
                   position=np.zeros(0), velocity=np.zeros(0),
-                  effort=np.array([float(t1), float(t2)]))
+                  effort=np.array([value.get(n, 0.0) for n in names]))
     return STORE.serialize_cdr(m, JOINTS)
 
 
@@ -96,6 +98,9 @@ class Experiment:
     tension_noise_n: float = 0.01
     seed: int = 0
     namespace: str = "/tdcr"
+    #: JointState names of the setpoints/tensions (their efforts follow this order)
+    tendon_names: tuple[str, str] = ("tendon_1", "tendon_2")
+    force_frame: str = "tdcr_base"
     events: list = field(default_factory=list)  # (t_s, kind, value)
 
     def build(self):
@@ -152,10 +157,10 @@ class Experiment:
                     te, kind, value = ev[k]
                     if kind == "setpoints":
                         setp = value
-                        put("/tdcr/tension_setpoints", te, joints(te, *value))
+                        put("/tdcr/tension_setpoints", te, joints(te, *value, self.tendon_names))
                     else:
                         force = value
-                        put("/tdcr/tip_force", te, wrench(te, *value))
+                        put("/tdcr/tip_force", te, wrench(te, *value, self.force_frame))
                     if setp is not None:
                         new = np.array(self.tip(setp[0], setp[1], force[0], force[1]))
                         prev_target = new if target is None else current
@@ -168,9 +173,9 @@ class Experiment:
                 noisy = current + rng.normal(0.0, self.noise_m, 2) if self.noise_m else current
                 put("/tdcr/measured_tip", ts, pose(ts, *noisy))
                 if i % max(1, round(self.rate_hz / 10)) == 0:
-                    put("/tdcr/tension_setpoints", ts, joints(ts, *setp))
+                    put("/tdcr/tension_setpoints", ts, joints(ts, *setp, self.tendon_names))
                 meas = np.array(setp) + rng.normal(0.0, self.tension_noise_n, 2)
-                put("/tdcr/tendon_tensions", ts, joints(ts, *meas))
+                put("/tdcr/tendon_tensions", ts, joints(ts, *meas, self.tendon_names))
             if extra is not None:
                 extra(bag)
         return path

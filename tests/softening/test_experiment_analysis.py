@@ -158,6 +158,31 @@ def test_preset_design_overrides_and_missing_design(tmp_path):
         analyse_stiffness(data, "nope")
 
 
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_design_from_custom_data_and_tendon_names_by_name(tmp_path, storage):
+    exp = eb.Experiment([(9.0, 4.0)], forces_along(-math.pi / 2), linear_tip, trials=1,
+                        tendon_names=("tendon_2", "tendon_1"), force_frame="world")
+    path = exp.write(tmp_path / "bag", storage=storage, parameters=SNAPSHOT,
+                     skip=("/tdcr/parameters",))  # the snapshot in metadata.yaml only
+    data = read_experiment(path)
+    assert "/tdcr/parameters" not in data.topics
+    assert data.parameters == SNAPSHOT
+    # efforts listed as [tendon_2, tendon_1]: read by name
+    assert np.all(data.setpoint_n == [9.0, 4.0])
+    result = analyse_stiffness(data)
+    assert result.design == DESIGN and result.groups[0].total_tension_n == 13.0
+    assert any("tip_force frames ['world']" in n for n in result.notes)
+
+
+def test_a_topic_of_another_type_is_refused(tmp_path):
+    path = tmp_path / "bag"
+    with BagWriter(path) as bag:
+        bag.add_topic("/tdcr/tip_force", eb.STRING, SENSOR_QOS)
+        bag.write("/tdcr/tip_force", eb.START_NS, eb.string("5 g"))
+    with pytest.raises(ExperimentError, match="expected geometry_msgs/msg/WrenchStamped"):
+        read_experiment(path, require=())
+
+
 # ------------------------------------------------------------------ (c) segmentation
 def test_setpoint_change_inside_a_segment_is_dropped(tmp_path):
     f1, f2, f3 = forces_along(-math.pi / 2, [0.02, 0.05, 0.07])
@@ -374,6 +399,33 @@ def test_cli_tracking_and_shape(tmp_path, statics_bag):
     assert len(data["nodes"]) == 11 and data["errors"]["tip_m"] < 5e-4
     run = run_cli("shape", tmp_path / "cloud.npy", "--nodes", 10)
     assert run.returncode == 2 and "--length-m" in run.stderr
+
+
+def test_cli_shape_from_a_pointcloud2_bag(tmp_path):
+    rng = np.random.default_rng(6)
+    t1, t2 = paper_tensions(13.0)
+    pts, bb = model_cloud(rng, t1, t2)
+    path = tmp_path / "clouds"
+    with BagWriter(path, storage="sqlite3") as bag:
+        bag.add_topic("/tdcr/parameters", eb.STRING, LATCHED_QOS)
+        bag.write("/tdcr/parameters", eb.START_NS, eb.string(json.dumps(SNAPSHOT)))
+        bag.add_topic("/camera/points", eb.CLOUD, SENSOR_QOS)
+        for k in range(2):  # the last cloud is used by default
+            bag.write("/camera/points", eb.START_NS + k * 10**8, eb.cloud(0.1 * k, pts))
+    run = run_cli("shape", path, "--topic", "/camera/points", "--nodes", 20,
+                  "--tensions", t1, t2)  # design and length from the bag's snapshot
+    assert run.returncode == 0, run.stderr
+    lines = run.stdout.splitlines()
+    assert "[-1] at 0.100 s" in lines[0] and "L = 0.4 m" in lines[0]
+    nodes = np.array([[float(v) for v in line.split()[1:]] for line in lines[2:23]])
+    s_nodes = np.linspace(0.0, DESIGN.length_m, 21)
+    ref = np.column_stack([np.interp(s_nodes, bb.s, bb.position[:, 0]),
+                           np.interp(s_nodes, bb.s, bb.position[:, 1])])
+    assert np.max(np.linalg.norm(nodes - ref, axis=1)) < 3e-4  # printed to 1 um
+    assert "tip error" in lines[-1]
+    run = run_cli("shape", path, "--topic", "/camera/nope", "--nodes", 8)
+    assert run.returncode == 2
+    assert "/camera/nope" in run.stderr and "/camera/points" in run.stderr
 
 
 def test_cli_bad_input_exits_2(tmp_path):

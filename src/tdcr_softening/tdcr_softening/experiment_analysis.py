@@ -66,7 +66,7 @@ from tdcr_model.statics import TipForce, forward_statics
 from tdcr_model.stiffness import tip_stiffness
 
 from .analysis import StiffnessFit, TrackingStats, fit_stiffness, tracking_stats
-from .recording import read_bag
+from .recording import bag_topics, read_bag
 
 __all__ = [
     "DEFAULT_NAMESPACE", "ExperimentData", "ExperimentError", "ExperimentTopics",
@@ -95,6 +95,10 @@ SETPOINT_CHANGE_TOL_N = 1e-6
 #: metadata.yaml custom data key of the recorder's parameter snapshot.
 PARAMETERS_CUSTOM_DATA = "tdcr_parameters"
 TENDON_NAMES = ("tendon_1", "tendon_2")
+WRENCH_TYPE = "geometry_msgs/msg/WrenchStamped"
+POSE_TYPE = "geometry_msgs/msg/PoseStamped"
+JOINTS_TYPE = "sensor_msgs/msg/JointState"
+STRING_TYPE = "std_msgs/msg/String"
 
 
 class ExperimentError(ValueError):
@@ -143,6 +147,8 @@ class ExperimentData:
     tension_t_s: np.ndarray = field(default_factory=lambda: _empty(1)[:, 0])
     tension_n: np.ndarray = field(default_factory=lambda: _empty(2))
     parameters: dict | None = None
+    #: frame_ids seen per role (``tip_force``, ``measured_tip``): both should be the base frame.
+    frames: dict[str, list[str]] = field(default_factory=dict)
 
 
 def _missing_topic(path, role: str, topic: str, types: Mapping[str, str]) -> ExperimentError:
@@ -188,13 +194,20 @@ def read_experiment(path: str | os.PathLike, topics: ExperimentTopics | None = N
     path = Path(path)
     roles = ("tip_force", "measured_tip", "tension_setpoints", "tendon_tensions", "parameters")
     names = {role: topics.resolve(role) for role in roles}
-    header = read_bag(path, deserialize=False)
+    types = {t.name: t.msgtype for t in bag_topics(path)}  # metadata only
     for role in require:
-        if names[role] not in header.types:
-            raise _missing_topic(path, role, names[role], header.types)
-    wanted = [n for n in names.values() if n in header.types]
+        if names[role] not in types:
+            raise _missing_topic(path, role, names[role], types)
+    expected = {"tip_force": WRENCH_TYPE, "measured_tip": POSE_TYPE,
+                "tension_setpoints": JOINTS_TYPE, "tendon_tensions": JOINTS_TYPE,
+                "parameters": STRING_TYPE}
+    for role, topic in names.items():
+        if topic in types and types[topic] != expected[role]:
+            raise ExperimentError(f"topic {topic} ({role}) of bag {path} is {types[topic]}, "
+                                  f"expected {expected[role]}")
+    wanted = [n for n in names.values() if n in types]
     contents = read_bag(path, topics=wanted)
-    start = header.start_ns
+    start = contents.start_ns
     msgs = contents.messages
 
     def times(topic):
@@ -213,9 +226,11 @@ def read_experiment(path: str | os.PathLike, topics: ExperimentTopics | None = N
             continue
     if parameters is None:
         parameters = _custom_parameters(path)
+    frames = {role: sorted({m.header.frame_id for _, m in msgs.get(names[role], [])})
+              for role in ("tip_force", "measured_tip")}
     return ExperimentData(
-        path=str(path), topics=dict(header.types),
-        duration_s=(header.end_ns - start) * 1e-9 if header.end_ns >= start else 0.0,
+        path=str(path), topics=types,
+        duration_s=(contents.end_ns - start) * 1e-9 if contents.end_ns >= start else 0.0,
         force_t_s=times(names["tip_force"]),
         force_n=rows(names["tip_force"], lambda m: (m.wrench.force.x, m.wrench.force.y)),
         tip_t_s=times(names["measured_tip"]),
@@ -226,7 +241,7 @@ def read_experiment(path: str | os.PathLike, topics: ExperimentTopics | None = N
         tension_t_s=times(names["tendon_tensions"]),
         tension_n=rows(names["tendon_tensions"],
                        lambda m: _joint_efforts(m, names["tendon_tensions"])),
-        parameters=parameters)
+        parameters=parameters, frames=frames)
 
 
 def design_from_parameters(parameters: Mapping | None) -> RobotDesign | None:
@@ -657,6 +672,10 @@ def analyse_stiffness(data: ExperimentData, design: RobotDesign | str | None = N
             f"bag {data.path}: no trial (an unloaded segment followed by loaded ones) among "
             f"{len(segments)} load segments ({kept} kept)"
             + (f"; dropped: {'; '.join(reasons)}" if reasons else ""))
+    f_frames, p_frames = data.frames.get("tip_force", []), data.frames.get("measured_tip", [])
+    if f_frames and p_frames and set(f_frames) != set(p_frames):
+        notes = [*notes, f"tip_force frames {f_frames} differ from measured_tip frames "
+                         f"{p_frames}: both must be the base frame (no transform is applied)"]
     used, source = (resolve_design(design, data) if compare_model
                     else (None, "none (model comparison off)"))
     groups = tuple(_analyse_group(g, used) for g in _group(trials, tension_tol_n))
@@ -718,16 +737,16 @@ def analyse_tracking(data: ExperimentData) -> TrackingAnalysis:
 def read_point_clouds(path: str | os.PathLike, topic: str) -> list[tuple[float, np.ndarray]]:
     """``(time s since the bag start, points (M, 3) m)`` of each sensor_msgs/PointCloud2 on
     ``topic``. Raises ExperimentError if the topic is missing or of another type."""
-    header = read_bag(path, deserialize=False)
-    if topic not in header.types:
-        raise _missing_topic(path, "point cloud", topic, header.types)
-    if header.types[topic] != "sensor_msgs/msg/PointCloud2":
-        raise ExperimentError(f"topic {topic} of bag {path} is {header.types[topic]}, not "
+    types = {t.name: t.msgtype for t in bag_topics(path)}
+    if topic not in types:
+        raise _missing_topic(path, "point cloud", topic, types)
+    if types[topic] != "sensor_msgs/msg/PointCloud2":
+        raise ExperimentError(f"topic {topic} of bag {path} is {types[topic]}, not "
                               "sensor_msgs/msg/PointCloud2")
     contents = read_bag(path, topics=[topic])
     out = []
     for t, m in contents.messages[topic]:
         pts = points_from_pointcloud2(m.data, m.fields, int(m.point_step), int(m.width),
                                       int(m.height), bool(m.is_bigendian), int(m.row_step))
-        out.append(((t - header.start_ns) * 1e-9, pts))
+        out.append(((t - contents.start_ns) * 1e-9, pts))
     return out
