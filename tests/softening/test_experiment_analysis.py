@@ -142,6 +142,15 @@ def test_statics_bag_matches_the_nonlinear_prediction(statics_bag):
         # ... and tends to it for small forces
         small = predict_group(DESIGN, (t1, t2), forces_along(-math.pi / 2, [1e-4, 2e-4, 3e-4]))
         assert small.stiffness_n_per_m == pytest.approx(pred.linearised_n_per_m, rel=5e-3)
+        # off the axes too: the linearised stiffness is the one along the force
+        phi = -math.pi / 2 + 0.7
+        ghat = np.array([math.cos(phi), math.sin(phi)])
+        oblique = predict_group(DESIGN, (t1, t2), forces_along(phi, [1e-4, 2e-4, 3e-4]))
+        p2 = np.array(statics_tip(t1, t2, *(eps * ghat)))
+        k_fd2 = eps / ((p2 - p0) @ ghat)
+        assert oblique.linearised_n_per_m == pytest.approx(k_fd2, rel=2e-3)
+        assert oblique.stiffness_n_per_m == pytest.approx(k_fd2, rel=5e-3)
+        assert abs(k_fd2 / k_fd - 1.0) > 0.05  # a different direction, a different stiffness
     k13, k17 = (g.stiffness_n_per_m for g in result.groups)
     assert k13 > k17  # softening: K decreases with the total tension (Sec. V.C)
     assert [g.total_tension_n for g in result.groups] == pytest.approx([13.0, 17.0])
