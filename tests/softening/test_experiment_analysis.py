@@ -82,6 +82,7 @@ def test_known_linear_compliance_is_recovered(tmp_path, storage):
     dropped = [s for s in result.segments if not s.kept]
     assert len(dropped) == len(configs) - 1
     assert all("setpoints changed" in s.reason for s in dropped)
+    assert result.notes == ()  # same frames, every loaded segment has its reference
 
 
 def test_as_dict_is_json(tmp_path):
@@ -157,9 +158,11 @@ def test_statics_bag_matches_the_nonlinear_prediction(statics_bag):
 
 
 def test_preset_design_overrides_and_missing_design(tmp_path):
-    exp = eb.Experiment([(9.0, 4.0)], forces_along(-math.pi / 2), linear_tip, trials=1)
+    exp = eb.Experiment([(9.0, 4.0)], forces_along(-math.pi / 2), linear_tip, trials=1,
+                        force_frame="")  # an empty frame is the base frame
     data = read_experiment(exp.write(tmp_path / "bag"))  # no parameter snapshot
     result = analyse_stiffness(data)
+    assert result.notes == ()
     assert result.design is None and "no design" in result.design_source
     assert result.groups[0].prediction is None
     assert analyse_stiffness(data, "paper-1disk").design == PRESETS["paper-1disk"]

@@ -672,7 +672,9 @@ def analyse_stiffness(data: ExperimentData, design: RobotDesign | str | None = N
             f"bag {data.path}: no trial (an unloaded segment followed by loaded ones) among "
             f"{len(segments)} load segments ({kept} kept)"
             + (f"; dropped: {'; '.join(reasons)}" if reasons else ""))
-    f_frames, p_frames = data.frames.get("tip_force", []), data.frames.get("measured_tip", [])
+    # an empty frame_id counts as the base frame (as the simulator takes it)
+    f_frames = [f for f in data.frames.get("tip_force", []) if f]
+    p_frames = [f for f in data.frames.get("measured_tip", []) if f]
     if f_frames and p_frames and set(f_frames) != set(p_frames):
         notes = [*notes, f"tip_force frames {f_frames} differ from measured_tip frames "
                          f"{p_frames}: both must be the base frame (no transform is applied)"]
