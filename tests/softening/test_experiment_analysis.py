@@ -94,6 +94,9 @@ def test_as_dict_is_json(tmp_path):
     assert data["groups"][0]["prediction"]["linearised_n_per_m"] == pytest.approx(
         g.prediction.linearised_n_per_m)
     assert data["design"] == DESIGN.to_dict() and data["design_source"] == "given"
+    assert len(data["trials"]) == 2 and data["trials"][1]["forces_n"] == pytest.approx(WEIGHTS_N)
+    assert data["trials"][0]["displacements_m"] == pytest.approx(
+        result.trials[0].displacements_m.tolist())
 
 
 # ------------------------------------------------------------------ (b) statics core
@@ -131,15 +134,24 @@ def test_statics_bag_matches_the_nonlinear_prediction(statics_bag):
         assert pred.ok, pred.message
         assert g.stiffness_n_per_m == pytest.approx(pred.stiffness_n_per_m, rel=1e-6)
         assert abs(g.error_pct) < 1e-4
-        # the linearised stiffness against a finite difference of the statics (tiny force)
+        # an independent reference: numpy's line through the cold-started solves
         t1, t2 = g.setpoints_n
-        eps = 1e-5
         p0 = np.array(statics_tip(t1, t2, 0.0, 0.0))
+        d_ref = [(np.array(statics_tip(t1, t2, *f)) - p0) @ fhat
+                 for f in forces_along(-math.pi / 2)]
+        k_ref = 1.0 / np.polyfit(WEIGHTS_N, d_ref, 1)[0]
+        assert g.stiffness_n_per_m == pytest.approx(k_ref, rel=1e-6)
+        assert pred.stiffness_n_per_m == pytest.approx(k_ref, rel=1e-6)
+        # the linearised stiffness against a finite difference of the statics (tiny force)
+        eps = 1e-5
         p1 = np.array(statics_tip(t1, t2, *(eps * fhat)))
         k_fd = eps / ((p1 - p0) @ fhat)
         assert pred.linearised_n_per_m == pytest.approx(k_fd, rel=2e-3)
         # the paper's weights are not small forces: the line fit differs from the slope at 0
-        assert 0.05 < abs(pred.stiffness_n_per_m / pred.linearised_n_per_m - 1.0) < 0.5
+        # by what the two independent references say
+        assert pred.stiffness_n_per_m / pred.linearised_n_per_m == pytest.approx(
+            k_ref / k_fd, rel=2e-3)
+        assert abs(k_ref / k_fd - 1.0) > 0.05
         # ... and tends to it for small forces
         small = predict_group(DESIGN, (t1, t2), forces_along(-math.pi / 2, [1e-4, 2e-4, 3e-4]))
         assert small.stiffness_n_per_m == pytest.approx(pred.linearised_n_per_m, rel=5e-3)

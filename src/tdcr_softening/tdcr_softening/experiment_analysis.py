@@ -375,6 +375,12 @@ class Trial:
     def setpoints_n(self) -> tuple[float, float]:
         return self.unloaded.setpoints_n
 
+    def as_dict(self) -> dict:
+        return {"start_s": self.unloaded.start_s, "setpoints_n": list(self.setpoints_n),
+                "total_tension_n": self.total_tension_n, "unloaded_tip_m":
+                list(self.unloaded.tip_m), "forces_n": self.forces_n.tolist(),
+                "displacements_m": self.displacements_m.tolist()}
+
 
 def _make_trial(unloaded: LoadSegment, loaded: list[LoadSegment]) -> Trial:
     p0 = np.array(unloaded.tip_m)
@@ -628,7 +634,7 @@ class StiffnessExperiment:
     def as_dict(self) -> dict:
         return {"path": self.path, "groups": [g.as_dict() for g in self.groups],
                 "segments": [s.as_dict() for s in self.segments],
-                "trials": len(self.trials), "notes": list(self.notes),
+                "trials": [t.as_dict() for t in self.trials], "notes": list(self.notes),
                 "design": self.design.to_dict() if self.design else None,
                 "design_source": self.design_source, "window_s": self.window_s,
                 "settle_s": self.settle_s}
