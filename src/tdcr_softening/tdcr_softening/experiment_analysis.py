@@ -671,6 +671,9 @@ def analyse_stiffness(data: ExperimentData, design: RobotDesign | str | None = N
     tension_tol_n = _check_positive("tension_tol_n", tension_tol_n, allow_zero=True)
     segments = segment_experiment(data, window_s, settle_s)
     trials, notes = find_trials(segments)
+    for seg in segments:
+        if not seg.kept:
+            LOG.debug("load segment at %.3f s dropped: %s", seg.start_s, seg.reason)
     if not trials:
         kept = sum(s.kept for s in segments)
         reasons = sorted({s.reason for s in segments if not s.kept})
