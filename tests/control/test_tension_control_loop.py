@@ -8,6 +8,7 @@ import math
 import sys
 import time
 
+import numpy as np
 import pytest
 from control_processes import CONFIG, start_module, stop
 from loop_probe import RUNNING, TIMEOUT_S, Rig, assess, hold, step_response
@@ -148,6 +149,44 @@ def test_stale_measurement_releases_within_three_periods(ros_context):
         assert zero[0] - last < 0.15 + 3 * 0.05 + 0.1
         assert all(d == [0.0, 0.0] for t, d in probe.commands if t >= zero[0])
         assert probe.mode() == 5.0  # stale
+    finally:
+        probe.close()
+        stop(ctrl)
+
+
+@pytest.mark.parametrize("trigger", ["measurement", "timer"])
+def test_measurement_trigger_sends_the_command_in_the_readings_callback(ros_context, trigger):
+    """Readings at the control rate (20 Hz): with ``loop_trigger: measurement`` each reading
+    is answered by a command within its callback (median delay of a few ms over DDS); on the
+    timer the delay is spread over the period (median ~25 ms). Loose bounds: behaviour, not
+    performance (bench/control_bench.py measures that)."""
+    ns = f"/trigger_{trigger}"
+    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"),
+                        "-r", f"__ns:={ns}", "-p", f"loop_trigger:={trigger}",
+                        "-p", "start_enabled:=false")
+    probe = Rig(ros_context, f"trigger_probe_{trigger}", ns)
+    pub = probe.node.create_publisher(JointState, f"{ns}/tendon_tensions",
+                                      qos_profile_sensor_data)
+    try:
+        assert probe.spin(TIMEOUT_S, until=lambda: probe.commands), "no motor_commands"
+        assert probe.spin(TIMEOUT_S, until=lambda: pub.get_subscription_count() > 0)
+        delays = []
+        for _ in range(60):
+            probe.commands.clear()
+            sent = time.monotonic()
+            pub.publish(JointState(name=["tendon_1", "tendon_2"], effort=[0.5, 0.5]))
+            probe.spin(0.05, until=lambda: bool(probe.commands))
+            if probe.commands:
+                delays.append(probe.commands[0][0] - sent)
+            probe.spin(max(0.0, sent + 0.05 - time.monotonic()))
+        median = float(np.median(delays))
+        print(f"{trigger}: median delay reading -> command {1e3 * median:.1f} ms "
+              f"({len(delays)} of 60)")
+        assert len(delays) >= 50
+        if trigger == "measurement":
+            assert median < 0.010
+        else:
+            assert median > 0.010
     finally:
         probe.close()
         stop(ctrl)

@@ -9,6 +9,8 @@
       youngs_modulus_pa: 169.52e9  # E (Pa)
       second_moment_m4: 5.27e-13   # I (m^4)
     control_rate_hz: 20.0          # (Hz); 100-200 Hz work too
+    loop_trigger: measurement      # measurement: update on the reading that completes a
+                                   # period (timer as fallback); timer: on the timer only
     gains:
       kp: 0.02                     # (duty/N); 0.01 left a slow ~3 s oscillation when a tendon
                                    # is nearly slack (coupled tendon paths)

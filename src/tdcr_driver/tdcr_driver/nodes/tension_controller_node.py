@@ -9,6 +9,14 @@ Node ``tension_controller`` in namespace ``/tdcr`` (all names remappable):
 * publishes ``motor_commands`` (std_msgs/Float64MultiArray ``[duty_1, duty_2]``, positive pulls)
   at ``control_rate_hz`` (default 20 Hz; 100-200 Hz work), on the node's clock (ROS time, so
   ``use_sim_time`` with the simulator's /clock runs it faster than real time);
+* ``loop_trigger``: ``measurement`` (default) runs each control period's update in the
+  callback of the measurement that completes the period (a period is due once
+  ``1/control_rate_hz`` minus half the measurement interval has passed), so a new reading
+  reaches the motors within one callback instead of up to a period later; a timer at the
+  control rate runs the update from the latest reading when no measurement completed a period
+  for 1.5 periods (late or missing readings: the stale check releases). It needs
+  measurements at least at the control rate (the driver and simulator publish 100 Hz; set
+  their rate to 200 Hz for a 200 Hz loop). ``timer``: the update runs on the timer only.
 * publishes ``~/state`` (std_msgs/Float64MultiArray, layout below) every period and
   ``/diagnostics`` (mode, rejections with the last reason, loop period);
 * services ``~/enable`` (std_srvs/SetBool) and ``~/emergency_stop`` (std_srvs/Trigger).
@@ -129,6 +137,8 @@ class TensionControllerNode(Node):
         self._measured: tuple[float, float] | None = None
         self._measured_at = None
         self._samples = 0
+        self._sample_interval_s = None  # running estimate of the measurement interval
+        self._trigger_on_measurement = gp("loop_trigger").value == "measurement"
         self._last_tick = None
         self.loop_period_s = math.nan
         self._startup: dict = {}
@@ -142,7 +152,7 @@ class TensionControllerNode(Node):
                                  qos_profile_sensor_data)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(Trigger, "~/emergency_stop", self._on_emergency_stop)
-        self._timer = self.create_timer(1.0 / gp("control_rate_hz").value, self._tick)
+        self._timer = self.create_timer(1.0 / gp("control_rate_hz").value, self._on_timer)
         self.create_timer(gp("diagnostics_period_s").value, self._diagnose)
         if gp("start_enabled").value:
             self._start()
@@ -164,6 +174,10 @@ class TensionControllerNode(Node):
             declare(f"design.{name}", int(v) if name == "num_disks" else float(v),
                     f"robot design for T_BP: {name} (SI)", read_only=True)
         declare("control_rate_hz", 20.0, "control loop rate (Hz)", low=1.0, high=1000.0)
+        self.declare_parameter("loop_trigger", "measurement", ParameterDescriptor(
+            description="measurement: update in the callback of the reading that completes a "
+                        "period (timer as fallback); timer: update on the timer only",
+            read_only=True))
         g = PIGains()
         declare("gains.kp", g.kp, "proportional gain (duty/N)", low=0.0, high=1.0)
         declare("gains.ki", g.ki, "integral gain (duty/(N s))", low=0.0, high=10.0)
@@ -226,7 +240,7 @@ class TensionControllerNode(Node):
             elif p.name == "control_rate_hz":
                 self._timer.cancel()
                 self.destroy_timer(self._timer)
-                self._timer = self.create_timer(1.0 / float(p.value), self._tick)
+                self._timer = self.create_timer(1.0 / float(p.value), self._on_timer)
                 self._last_tick = None
         return SetParametersResult(successful=True)
 
@@ -241,10 +255,33 @@ class TensionControllerNode(Node):
         except ValueError as exc:
             self.get_logger().warn(f"tendon_tensions rejected: {exc}", throttle_duration_sec=2.0)
             return
-        if all(math.isfinite(v) for v in t):
-            self._measured = t
-            self._measured_at = self.get_clock().now()
-            self._samples += 1
+        if not all(math.isfinite(v) for v in t):
+            return
+        now = self.get_clock().now()
+        if self._measured_at is not None:
+            gap = (now - self._measured_at).nanoseconds * 1e-9
+            if 0.0 < gap < 1.0:
+                est = self._sample_interval_s
+                self._sample_interval_s = gap if est is None else est + 0.1 * (gap - est)
+        self._measured = t
+        self._measured_at = now
+        self._samples += 1
+        if self._trigger_on_measurement and self._period_due(now):
+            self._tick(now)
+
+    def _since_tick_s(self, now) -> float:
+        return math.inf if self._last_tick is None else \
+            (now - self._last_tick).nanoseconds * 1e-9
+
+    def _period_due(self, now) -> bool:
+        """A control period is complete at this reading (measurement trigger)."""
+        half_sample = 0.5 * min(self._sample_interval_s or 0.0, self.period_s)
+        return self._since_tick_s(now) >= self.period_s - half_sample
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now()
+        if not self._trigger_on_measurement or self._since_tick_s(now) >= 1.5 * self.period_s:
+            self._tick(now)
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
@@ -314,8 +351,7 @@ class TensionControllerNode(Node):
         self._pub_cmd.publish(Float64MultiArray(data=list(self.command)))
 
     # ------------------------------------------------------------------ loop
-    def _tick(self) -> None:
-        now = self.get_clock().now()
+    def _tick(self, now) -> None:
         dt = self.period_s
         if self._last_tick is not None:
             measured_dt = (now - self._last_tick).nanoseconds * 1e-9
