@@ -12,9 +12,11 @@ Node ``tension_controller`` in namespace ``/tdcr`` (all names remappable):
 * ``loop_trigger``: ``measurement`` (default) runs each control period's update in the
   callback of the measurement that completes the period (a period is due once
   ``1/control_rate_hz`` minus half the measurement interval has passed), so a new reading
-  reaches the motors within one callback instead of up to a period later; a timer at the
-  control rate runs the update from the latest reading when no measurement completed a period
-  for 1.5 periods (late or missing readings: the stale check releases). It needs
+  reaches the motors within one callback instead of up to a period later; a watchdog timer
+  (4x the control rate, at most 200 Hz, at least the control rate) runs the update from the
+  latest reading when the reading due to complete a period is late by more than half a
+  measurement interval (a period is not missed because one reading is; missing readings
+  trigger the stale release). It needs
   measurements at least at the control rate (the driver and simulator publish 100 Hz; set
   their rate to 200 Hz for a 200 Hz loop). ``timer``: the update runs on the timer only.
 * publishes ``~/state`` (std_msgs/Float64MultiArray, layout below) every period and
@@ -80,6 +82,8 @@ GAIN_PARAMS = {"gains.kp": "kp", "gains.ki": "ki", "gains.feed_forward": "feed_f
                "gains.ki_differential": "ki_differential"}
 #: Pretension is reached when both errors are below this (N) ...
 PRETENSION_TOLERANCE_N = 0.25
+#: Highest rate (Hz) of the watchdog timer of the measurement trigger.
+WATCHDOG_MAX_HZ = 200.0
 #: The wiring check judges the mean of this many new measurements (noise 0.05 N -> ~0.02 N).
 WIRING_SAMPLES = 5
 #: ... from a baseline taken once the tensions are steady: the means over two consecutive
@@ -152,7 +156,8 @@ class TensionControllerNode(Node):
                                  qos_profile_sensor_data)
         self.create_service(SetBool, "~/enable", self._on_enable)
         self.create_service(Trigger, "~/emergency_stop", self._on_emergency_stop)
-        self._timer = self.create_timer(1.0 / gp("control_rate_hz").value, self._on_timer)
+        self._timer = self.create_timer(self._timer_period_s(gp("control_rate_hz").value),
+                                        self._on_timer)
         self.create_timer(gp("diagnostics_period_s").value, self._diagnose)
         if gp("start_enabled").value:
             self._start()
@@ -240,7 +245,8 @@ class TensionControllerNode(Node):
             elif p.name == "control_rate_hz":
                 self._timer.cancel()
                 self.destroy_timer(self._timer)
-                self._timer = self.create_timer(1.0 / float(p.value), self._on_timer)
+                self._timer = self.create_timer(self._timer_period_s(float(p.value)),
+                                                self._on_timer)
                 self._last_tick = None
         return SetParametersResult(successful=True)
 
@@ -278,10 +284,20 @@ class TensionControllerNode(Node):
         half_sample = 0.5 * min(self._sample_interval_s or 0.0, self.period_s)
         return self._since_tick_s(now) >= self.period_s - half_sample
 
+    def _timer_period_s(self, rate_hz: float) -> float:
+        """The timer: the loop itself (timer trigger) or its watchdog (measurement trigger)."""
+        if not self._trigger_on_measurement:
+            return 1.0 / rate_hz
+        return 1.0 / max(rate_hz, min(4.0 * rate_hz, WATCHDOG_MAX_HZ))
+
     def _on_timer(self) -> None:
         now = self.get_clock().now()
-        if not self._trigger_on_measurement or self._since_tick_s(now) >= 1.5 * self.period_s:
+        if not self._trigger_on_measurement:
             self._tick(now)
+            return
+        half_sample = 0.5 * min(self._sample_interval_s or self.period_s, self.period_s)
+        if self._since_tick_s(now) >= self.period_s + half_sample:
+            self._tick(now)  # the reading due is late: this period runs on the latest one
 
     def _on_setpoint(self, msg: JointState) -> None:
         try:
