@@ -57,4 +57,4 @@ def test_status_lists_nodes_and_rates(nodes):
     assert "/tdcr/model" in out and "/tdcr/softening" in out
     assert "/tdcr/tension_setpoints" in out
     rate = next(ln for ln in out.splitlines() if "/tdcr/tension_setpoints" in ln)
-    assert float(rate.split()[-2]) > 5.0  # published at 20 Hz while active
+    assert float(rate.split()[1]) > 5.0  # published at 20 Hz while active

@@ -218,27 +218,47 @@ def cmd_command(node: Node, args) -> int:
     return 0 if res.success else 1
 
 
+#: ``tdcr status`` waits until the discovered topic list is unchanged for STABLE_S seconds,
+#: at most DISCOVERY_S.
+STABLE_S = 1.0
+DISCOVERY_S = 5.0
+
+
+def _rate_hz(times: list[float]) -> float:
+    """Message rate from receive times: (n - 1) over the first-to-last span (0 below 2)."""
+    if len(times) < 2 or times[-1] <= times[0]:
+        return 0.0
+    return (len(times) - 1) / (times[-1] - times[0])
+
+
 def cmd_status(node: Node, args) -> int:
     from diagnostic_msgs.msg import DiagnosticArray
 
     diags: dict[str, object] = {}
-    counts: dict[str, int] = {}
-    def graph_topics():
-        return [(n, t[0]) for n, t in node.get_topic_names_and_types()
-                if n.startswith(NAMESPACE + "/") and t]
+    stamps: dict[str, list[float]] = {}
 
-    _wait_for(node, graph_topics, 3.0)  # discovery
-    _wait_for(node, lambda: False, 0.5)  # and let it settle
-    topics = graph_topics()
+    def graph_topics():
+        return sorted((n, t[0]) for n, t in node.get_topic_names_and_types()
+                      if n.startswith(NAMESPACE + "/") and t)
+
+    # discovery: until the topic list has not changed for STABLE_S (at most DISCOVERY_S)
+    t_start = time.monotonic()
+    topics, since = graph_topics(), time.monotonic()
+    while time.monotonic() - t_start < DISCOVERY_S and (
+            not topics or time.monotonic() - since < STABLE_S):
+        rclpy.spin_once(node, timeout_sec=0.05)
+        now_topics = graph_topics()
+        if now_topics != topics:
+            topics, since = now_topics, time.monotonic()
     for name, type_name in topics:
         try:
             cls = import_type(type_name)
         except (ImportError, AttributeError, ValueError):
             continue
-        counts[name] = 0
+        stamps[name] = []
 
         def bump(_msg, key=name):
-            counts[key] += 1
+            stamps[key].append(time.monotonic())
 
         node.create_subscription(cls, name, bump, _qos_for(node, name))
     node.create_subscription(DiagnosticArray, "/diagnostics",
@@ -251,9 +271,10 @@ def cmd_status(node: Node, args) -> int:
     print("nodes:")
     for n in nodes:
         print(f"  {n}")
-    print(f"topics (rate over {args.seconds:g} s):")
-    for name in sorted(counts):
-        print(f"  {name:40s} {counts[name] / args.seconds:8.1f} Hz")
+    print(f"topics (rate over {args.seconds:g} s: messages between the first and the last "
+          f"received):")
+    for name in sorted(stamps):
+        print(f"  {name:40s} {_rate_hz(stamps[name]):8.1f} Hz  ({len(stamps[name])} messages)")
     print("diagnostics:")
     levels = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
     for name, st in sorted(diags.items()):
