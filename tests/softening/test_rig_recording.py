@@ -45,7 +45,8 @@ def test_sixty_seconds_of_the_simulated_rig_are_recorded_without_loss(ros_contex
                                                         m.header.stamp.nanosec)),
                              qos_profile_sensor_data)
     node.create_subscription(Float64MultiArray, "/tdcr/motor_commands",
-                             lambda m: commands.append(tuple(m.data)), QoSProfile(depth=1000))
+                             lambda m: commands.append((time.time_ns(), tuple(m.data))),
+                             QoSProfile(depth=1000))
     pub = node.create_publisher(JointState, "/tdcr/tension_setpoints", QoSProfile(depth=10))
     bag = tmp_path / "rig"
     rec = subprocess.Popen([str(BIN / "tdcr_record"), "-o", str(bag)],
@@ -73,15 +74,27 @@ def test_sixty_seconds_of_the_simulated_rig_are_recorded_without_loss(ros_contex
     data = read_bag(bag)
     rec_t = [(m.header.stamp.sec, m.header.stamp.nanosec)
              for _, m in data.messages["/tdcr/tendon_tensions"]]
-    rec_c = [tuple(m.data) for _, m in data.messages["/tdcr/motor_commands"]]
+    rec_c = [(t, tuple(m.data)) for t, m in data.messages["/tdcr/motor_commands"]]
     assert len(rec_t) >= 0.9 * 100 * RECORD_S  # 100 Hz tensions
     assert len(rec_c) >= 0.9 * 20 * RECORD_S  # 20 Hz control
-    # exactly what the independent subscriber got over the bag's window, in order
-    window = [t for t in tensions if rec_t[0] <= t <= rec_t[-1]]
-    missing_in_bag = sorted(set(window) - set(rec_t))
-    missing_in_sub = sorted(set(rec_t) - set(window))
+    # Compared where both listened: the recorder and this subscriber are matched with the
+    # publishers at different moments of discovery (seconds apart on a loaded machine), and
+    # the recorder stopped first. Tensions by their header stamps over the common span ...
+    lo, hi = max(rec_t[0], tensions[0]), min(rec_t[-1], tensions[-1])
+    window = [t for t in tensions if lo <= t <= hi]
+    in_bag = [t for t in rec_t if lo <= t <= hi]
+    assert len(window) >= 0.8 * 100 * RECORD_S, (len(window), lo, hi)
+    missing_in_bag = sorted(set(window) - set(in_bag))
+    missing_in_sub = sorted(set(in_bag) - set(window))
     # best effort (sensor QoS): either side may miss a sample on a loaded machine; the counts
     # agree to 0.1 %. Reliable topics below: exactly the same messages, in order.
-    assert len(missing_in_bag) + len(missing_in_sub) <= 0.001 * len(rec_t), (
-        len(window), len(rec_t), missing_in_bag[:5], missing_in_sub[:5])
-    assert _contiguous_in(rec_c, commands)
+    assert len(missing_in_bag) + len(missing_in_sub) <= 0.001 * len(window), (
+        len(window), len(in_bag), missing_in_bag[:5], missing_in_sub[:5])
+    # ... and the reliable commands by receive time (both system clock, this host) over the
+    # common span less 0.5 s at each end: the bag's run is exactly a run of the subscriber's
+    margin_ns = 500_000_000
+    c_lo = max(rec_c[0][0], commands[0][0]) + margin_ns
+    c_hi = min(rec_c[-1][0], commands[-1][0]) - margin_ns
+    bag_run = [d for t, d in rec_c if c_lo <= t <= c_hi]
+    assert len(bag_run) >= 0.8 * 20 * RECORD_S, (len(bag_run), len(rec_c), len(commands))
+    assert _contiguous_in(bag_run, [d for _, d in commands])
