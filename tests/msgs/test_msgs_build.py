@@ -16,7 +16,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 
-from tdcr_msgs_py.msg import RobotDesign
+from tdcr_msgs_py.msg import RobotDesign, SofteningState
 
 PKG_DIR = Path(__file__).resolve().parents[2] / 'src' / 'tdcr_msgs_py'
 INTERFACE_FILES = sorted(
@@ -35,6 +35,20 @@ ROBOT_DESIGN_FIELDS = {
     'friction_coefficient': 'double',
 }
 
+SOFTENING_STATE_FIELDS = {
+    'header': 'std_msgs/Header',
+    'command': 'tdcr_msgs_py/SofteningCommand',
+    'active': 'boolean',
+    'tension_1': 'double',
+    'tension_2': 'double',
+    'total_tension': 'double',
+    'predicted_stiffness': 'double',
+    'predicted_stiffness_xx': 'double',
+    'predicted_stiffness_yy': 'double',
+    'stability_margin': 'double',
+    'message': 'string',
+}
+
 
 def _example_design():
     return RobotDesign(
@@ -51,6 +65,11 @@ def test_robot_design_fields_and_types():
     assert RobotDesign.get_fields_and_field_types() == ROBOT_DESIGN_FIELDS
     empty = RobotDesign()
     assert all(getattr(empty, f) == 0 for f in ROBOT_DESIGN_FIELDS)
+
+
+def test_softening_state_fields_and_types():
+    # K along the command's direction and along both base axes (K_xx along x0, K_yy along y0)
+    assert SofteningState.get_fields_and_field_types() == SOFTENING_STATE_FIELDS
 
 
 def test_robot_design_checks_fields_when_asked():

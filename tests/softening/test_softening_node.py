@@ -81,6 +81,24 @@ def test_stiffness_command_gives_setpoints_with_that_stiffness(graph):
     state = graph[3]["state"][-1]
     assert state.active and state.message == "ok"
     assert state.total_tension == pytest.approx(res.tension_1 + res.tension_2)
+    _assert_axis_stiffness_at_the_setpoints(graph)
+
+
+def _assert_axis_stiffness_at_the_setpoints(graph):
+    """K_xx, K_yy of the state equal the stiffness core's at the published setpoints (forward
+    statics at those tensions, fixed-tensions mode: the node's default), within 1 %."""
+    _spin(graph, 0.2)
+    sp = list(graph[3]["sp"][-1][1].effort)
+    state = graph[3]["state"][-1]
+    assert [state.tension_1, state.tension_2] == pytest.approx(sp, abs=1e-9)
+    d = preset("paper-2disk").with_overrides(friction_coefficient=0.0)
+    ref = tip_stiffness_at(d, t1=sp[0], t2=sp[1])
+    assert ref.ok, ref.message
+    assert state.predicted_stiffness_xx == pytest.approx(ref.kxx, rel=1e-2)
+    assert state.predicted_stiffness_yy == pytest.approx(ref.kyy, rel=1e-2)
+    if state.command.stiffness_direction == math.pi / 2:  # along y0: K_d is K_yy
+        assert state.predicted_stiffness == pytest.approx(state.predicted_stiffness_yy,
+                                                          rel=1e-9)
 
 
 def test_infeasible_command_is_rejected_and_setpoints_hold(graph):
@@ -116,6 +134,7 @@ def test_total_tension_step_is_ramped_at_the_rate_limit(graph):
     assert np.all(steps <= RATE * np.maximum(dts, 1e-3) * 1.05 + 1e-9)
     assert eff.sum(axis=1).max() <= 0.95 * 22.043 + 1e-9
     assert len(got["sp"]) > 10  # a ramp, not a jump
+    _assert_axis_stiffness_at_the_setpoints(graph)
 
 
 def test_commands_by_topic(graph):

@@ -7,5 +7,7 @@ float64 tension_1                       # N, current setpoint of tendon 1
 float64 tension_2                       # N, current setpoint of tendon 2
 float64 total_tension                   # N, T_d of the setpoints
 float64 predicted_stiffness             # N/m, model stiffness along the command's direction
+float64 predicted_stiffness_xx          # N/m, K_xx (force along x0) of the commanded configuration
+float64 predicted_stiffness_yy          # N/m, K_yy (force along y0) of the commanded configuration
 float64 stability_margin                # N, T_BP - T_d
 string message                          # why the last command was rejected, or "ok"

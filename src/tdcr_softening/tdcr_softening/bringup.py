@@ -174,7 +174,8 @@ def run(args) -> int:
                   f"check); see {log_dir / 'controller.log'}", file=sys.stderr)
             return 1
         print(f"{'t (s)':>6} {'T1 sp':>7} {'T2 sp':>7} {'T1 meas':>8} {'T2 meas':>8} "
-              f"{'θ pred':>8} {'θ meas':>8} {'K pred':>7} {'margin':>7} stable")
+              f"{'θ pred':>8} {'θ meas':>8} {'K pred':>7} {'K_xx':>7} {'K_yy':>7} {'margin':>7} "
+              "stable")
         t_start = time.monotonic()
         for theta, k in DEMO[: args.steps]:
             req = SetSofteningCommand.Request(command=SofteningCommand(
@@ -243,10 +244,12 @@ def _print_row(t, live: Live) -> None:
     me = live.measured[-1][1:] if live.measured else (math.nan, math.nan)
     th_m = live.measured_tip[-1][1] if live.measured_tip else math.nan
     th_p = live.predicted_tip if live.predicted_tip is not None else math.nan
-    k = live.state.predicted_stiffness if live.state and live.state.active else math.nan
+    active = live.state is not None and live.state.active
+    k, kxx, kyy = ((live.state.predicted_stiffness, live.state.predicted_stiffness_xx,
+                    live.state.predicted_stiffness_yy) if active else (math.nan,) * 3)
     margin = live.margin if live.margin is not None else math.nan
     print(f"{t:6.1f} {sp[0]:7.3f} {sp[1]:7.3f} {me[0]:8.3f} {me[1]:8.3f} {th_p:8.4f} "
-          f"{th_m:8.4f} {k:7.3f} {margin:7.3f} {live.stable}", flush=True)
+          f"{th_m:8.4f} {k:7.3f} {kxx:7.3f} {kyy:7.3f} {margin:7.3f} {live.stable}", flush=True)
 
 
 def _window(samples, now, seconds):
@@ -272,19 +275,21 @@ def _summarise(theta, k, res, live: Live, now, hold) -> dict:
             "t1_measured": statistics.fmean(s[1] for s in w) if w else math.nan,
             "t2_measured": statistics.fmean(s[2] for s in w) if w else math.nan,
             "theta_measured": statistics.fmean(tips) if tips else math.nan,
-            "predicted_stiffness": res.predicted_stiffness}
+            "predicted_stiffness": res.predicted_stiffness,
+            "k_xx": live.state.predicted_stiffness_xx if live.state else math.nan,
+            "k_yy_pred": live.state.predicted_stiffness_yy if live.state else math.nan}
 
 
 def _print_summary(summary, args) -> None:
     print("\nsummary (means over the last "
           f"{args.hold:g} s of each step; tip angle from the {'rig' if args.rig else 'simulator'})")
     print(f"{'θ_d (rad)':>10} {'K_yy cmd':>9} {'K pred':>8} {'T1':>7} {'T2':>7} {'T1 meas':>8} "
-          f"{'T2 meas':>8} {'θ meas':>8} {'θ err (deg)':>11}")
+          f"{'T2 meas':>8} {'θ meas':>8} {'θ err (deg)':>11} {'K_xx pred':>9} {'K_yy pred':>9}")
     for s in summary:
         err = math.degrees(s["theta_measured"] - s["theta_d"])
         print(f"{s['theta_d']:10.4f} {s['k_yy']:9.2f} {s['predicted_stiffness']:8.3f} "
               f"{s['t1']:7.3f} {s['t2']:7.3f} {s['t1_measured']:8.3f} {s['t2_measured']:8.3f} "
-              f"{s['theta_measured']:8.4f} {err:11.3f}")
+              f"{s['theta_measured']:8.4f} {err:11.3f} {s['k_xx']:9.3f} {s['k_yy_pred']:9.3f}")
     if not summary:
         print("  (no step completed)")
 

@@ -205,6 +205,10 @@ class SofteningNode(Node):
             st.tension_1, st.tension_2 = self.setpoint
             st.total_tension = float(p.total_tension)
             st.predicted_stiffness = float(p.stiffness)
+            # K_xx, K_yy of the commanded configuration (1/C_xx, 1/C_yy of the compliance the
+            # planner computed in the node's stiffness mode)
+            st.predicted_stiffness_xx = float(p.kxx)
+            st.predicted_stiffness_yy = float(p.kyy)
             st.stability_margin = float(p.stability_margin)
         self._pub_state.publish(st)
 
