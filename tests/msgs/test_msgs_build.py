@@ -46,6 +46,8 @@ SOFTENING_STATE_FIELDS = {
     'predicted_stiffness_xx': 'double',
     'predicted_stiffness_yy': 'double',
     'stability_margin': 'double',
+    'total_tension_limit': 'double',
+    'limit_source': 'string',
     'message': 'string',
 }
 

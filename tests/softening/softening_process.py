@@ -9,8 +9,8 @@ from pathlib import Path
 BIN = Path(sys.executable).parent
 
 
-def start(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([str(BIN / "softening_node"), *args], stdout=subprocess.PIPE,
+def start(*args: str, executable: str = "softening_node") -> subprocess.Popen:
+    return subprocess.Popen([str(BIN / executable), *args], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
 
 

@@ -12,10 +12,13 @@ from tdcr_model.stability import euler_critical_tension
 from tdcr_model.statics import forward_statics, minimum_total_tension
 from tdcr_model.stiffness import tip_stiffness_at
 from tdcr_softening.planner import (
+    BEYOND_CRITICAL_MARGIN,
     SetpointRamp,
     SofteningCommand,
     directional_stiffness,
     plan,
+    plan_within_limit,
+    shared_limit,
     stiffness_curve,
 )
 
@@ -108,3 +111,45 @@ def test_ramp_from_rest_stays_feasible(curve, design):
     while not ramp.done:
         t1, t2 = ramp.advance(0.05)
         assert t1 >= -1e-9 and t2 >= -1e-9
+
+
+def test_shared_limit_follows_the_controller_and_needs_both_to_go_beyond():
+    own = shared_limit(0.95, False)
+    assert own.factor == 0.95 and "standalone" in own.source
+    ctrl = shared_limit(0.95, False, (0.6, False), "/tdcr/tension_controller")
+    assert ctrl.factor == 0.6 and ctrl.source == "controller /tdcr/tension_controller"
+    assert shared_limit(0.95, True, (0.6, False)).factor == 0.6  # the controller's guard
+    assert shared_limit(0.95, False, (0.6, True)).factor == 0.6  # not on its own
+    assert shared_limit(0.95, True, (0.6, True)).factor == BEYOND_CRITICAL_MARGIN
+    assert shared_limit(0.95, True).factor == BEYOND_CRITICAL_MARGIN
+    with pytest.raises(ValueError, match="critical_margin"):
+        shared_limit(0.95, False, (math.nan, False))
+
+
+def test_plan_within_a_lowered_limit_is_re_planned_to_the_limit(curve, design):
+    active = plan(curve, SofteningCommand(THETA, total_tension=18.0))
+    assert plan_within_limit(curve, active) is active
+    t_bp = euler_critical_tension(design)
+    lower = stiffness_curve(design, THETA, margin=0.6)
+    p = plan_within_limit(lower, active)
+    assert p.ok and "re-planned" in p.message
+    assert p.total_tension == pytest.approx(0.6 * t_bp, rel=1e-9)
+    assert p.t1 + p.t2 == pytest.approx(p.total_tension, rel=1e-6)
+    # theta_d needs more than the new limit: not ok, and says why
+    tiny = stiffness_curve(design, THETA, margin=0.1)
+    assert not plan_within_limit(tiny, active).ok
+
+
+def test_ramp_position_is_the_equilibrium_of_the_setpoints(curve, design):
+    a = plan(curve, SofteningCommand(THETA, total_tension=10.0))
+    b = plan(curve, SofteningCommand(-0.5, total_tension=16.0))
+    ramp = SetpointRamp(design, (THETA, a.total_tension, a.t1, a.t2), b, 4.0)
+    assert ramp.position == pytest.approx((THETA, a.total_tension))
+    for _ in range(10):
+        t1, t2 = ramp.advance(0.1)
+    th, total = ramp.position
+    assert total == pytest.approx(t1 + t2, abs=1e-6)
+    assert THETA < th < -0.5
+    while not ramp.done:
+        ramp.advance(1.0)
+    assert ramp.position == pytest.approx((-0.5, b.total_tension))

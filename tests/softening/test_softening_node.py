@@ -81,6 +81,9 @@ def test_stiffness_command_gives_setpoints_with_that_stiffness(graph):
     state = graph[3]["state"][-1]
     assert state.active and state.message == "ok"
     assert state.total_tension == pytest.approx(res.tension_1 + res.tension_2)
+    # no controller in this graph: the node's own margin (0.95), and the state says so
+    assert "standalone" in state.limit_source
+    assert state.total_tension_limit == pytest.approx(0.95 * 22.043, rel=1e-4)
     _assert_axis_stiffness_at_the_setpoints(graph)
 
 

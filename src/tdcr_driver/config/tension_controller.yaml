@@ -19,8 +19,8 @@
       duty_max: 1.0                # (-)
       duty_rate_per_s: 2.0         # (1/s)
       hard_limit_n: 45.0           # largest setpoint per tendon (N)
-      critical_margin: 0.95        # total setpoint <= margin x T_BP (-)
-    allow_beyond_critical: false
+      # critical_margin and allow_beyond_critical: shared with the softening node, in
+      # tdcr_softening/config/stability_limit.yaml (node defaults: 0.95, false)
     stale_timeout_min_s: 0.1       # stale after max(3 periods, this) (s)
     start_enabled: true
     startup:

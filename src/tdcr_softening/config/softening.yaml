@@ -8,8 +8,9 @@
       youngs_modulus_pa: 169.52e9
       second_moment_m4: 5.27e-13
       friction_coefficient: 0.19
-    critical_margin: 0.95            # T_d <= margin * T_BP (the controller uses the same value)
-    allow_beyond_critical: false
+    # limits.critical_margin, allow_beyond_critical: shared with the tension controller, in
+    # stability_limit.yaml (node defaults 0.95, false; followed live from the controller)
+    controller_node: tension_controller   # whose limit is followed; "" = standalone
     stiffness_mode: fixed-tensions   # fixed-tensions | held-angle
     ramp_rate_n_per_s: 5.0           # per-tendon setpoint rate limit (N/s)
     publish_rate_hz: 20.0

@@ -77,15 +77,35 @@ def find_executable(name: str) -> Path | None:
     return path if path.is_file() else None
 
 
+def config_file(name: str, package: str = "tdcr_softening") -> Path:
+    """An installed config file: <prefix>/share/<package>/config/<name> (the ament index on a
+    ROS install, this Python's prefix in a venv)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        path = Path(get_package_share_directory(package)) / "config" / name
+        if path.is_file():
+            return path
+    except (ImportError, LookupError, OSError):  # no ament index (a plain venv)
+        pass
+    path = Path(sys.prefix) / "share" / package / "config" / name
+    if not path.is_file():
+        raise SystemExit(f"tdcr_rig: cannot find {name} of {package} (looked in {path})")
+    return path
+
+
 def _processes(args, env) -> list[tuple[str, list[str]]]:
     ros = ["--ros-args", "--log-level", "warn"]
+    # the one stability limit: the same file for the controller's guard and the softening node
+    limit = ["--params-file", str(args.limit_file)]
     hw = (["driver_node", *ros, "-p", f"port:={args.port}"] if args.rig
           else ["simulator_node", *ros, "-p", f"time_scale:={args.time_scale}",
                 "-p", "design.friction_coefficient:=0.0"])
     procs = [("hardware", hw),
-             ("controller", ["tension_controller", *ros]),
+             ("controller", ["tension_controller", *ros, *limit]),
              ("model", ["model_node", *ros, "-p", "design.friction_coefficient:=0.0"]),
-             ("softening", ["softening_node", *ros, "-p", "design.friction_coefficient:=0.0"])]
+             ("softening", ["softening_node", *ros, *limit,
+                            "-p", "design.friction_coefficient:=0.0"])]
     if not args.no_record:
         procs.append(("recorder", ["tdcr_record", "-o", str(args.out)]))
     return procs
@@ -306,7 +326,13 @@ def main(argv=None) -> int:
     p.add_argument("--hold", type=float, default=2.0, help="seconds averaged per step")
     p.add_argument("--timeout", type=float, default=40.0, help="seconds allowed per step")
     p.add_argument("--time-scale", type=float, default=1.0, help="simulator speed-up")
+    p.add_argument("--limit-file", default=None,
+                   help="parameter file of the shared stability limit, passed to the controller "
+                        "and the softening node (default: tdcr_softening's "
+                        "config/stability_limit.yaml)")
     args = p.parse_args(argv)
+    args.limit_file = Path(args.limit_file) if args.limit_file else \
+        config_file("stability_limit.yaml")
     stamp = time.strftime("%Y%m%d-%H%M%S")
     args.out = Path(args.out or Path("runs") / f"tdcr_rig_{stamp}")
     if not args.no_record:

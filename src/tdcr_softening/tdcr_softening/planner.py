@@ -15,7 +15,10 @@ inverse statics (eqs. (7)-(8)) for (T1, T2):
   range;
 * :class:`SetpointRamp` moves the setpoints from the current ones to a plan with a per-tendon
   rate limit (N/s), through inverse-statics equilibria at intermediate (theta, T_d), so the
-  path stays on the stable branch and never crosses the stability limit. Time is injected.
+  path stays on the stable branch and never crosses the stability limit. Time is injected;
+* :func:`shared_limit` is the one stability limit the softening node and the controller's
+  guard share, and :func:`plan_within_limit` re-checks an active plan when that limit changes
+  (re-planned to the largest T_d the new limit allows when it is beyond it).
 
 Directions: the stiffness along the unit vector d = [cos a, sin a] of the base frame is
 K_d = 1 / (d^T C d) with C the tip compliance; a = 0 gives the paper's K_xx, a = pi/2 its K_yy.
@@ -34,13 +37,53 @@ from tdcr_model.stability import euler_critical_tension, stability
 from tdcr_model.statics import InverseResult, inverse_statics, minimum_total_tension
 from tdcr_model.stiffness import MODES, tip_stiffness
 
-__all__ = ["SetpointRamp", "SofteningCommand", "SofteningPlan", "StiffnessCurve", "plan",
-           "stiffness_curve"]
+__all__ = ["SetpointRamp", "SofteningCommand", "SofteningPlan", "StabilityLimit",
+           "StiffnessCurve", "plan", "plan_within_limit", "shared_limit", "stiffness_curve"]
 
 #: default spacing of the K(T_d) curve (N)
 CURVE_STEP_N = 0.25
 #: default stability margin: T_d <= MARGIN * T_BP (shared with the controller's guard)
 MARGIN = 0.95
+#: the limit (fraction of T_BP) with allow_beyond_critical: the curve still ends at the first
+#: configuration the stability criterion rejects
+BEYOND_CRITICAL_MARGIN = 1.5
+
+
+@dataclass(frozen=True)
+class StabilityLimit:
+    """The upper limit on T_d: ``margin`` x T_BP, or :data:`BEYOND_CRITICAL_MARGIN` x T_BP
+    when ``allow_beyond_critical``; ``source`` says where the values come from."""
+
+    margin: float
+    allow_beyond_critical: bool
+    source: str
+
+    @property
+    def factor(self) -> float:
+        """The limit as a fraction of T_BP (-)."""
+        return BEYOND_CRITICAL_MARGIN if self.allow_beyond_critical else self.margin
+
+
+def shared_limit(own_margin: float, own_allow: bool,
+                 controller: tuple[float, bool] | None = None,
+                 controller_name: str = "the controller") -> StabilityLimit:
+    """The one limit of the stack: the controller's live ``(critical_margin,
+    allow_beyond_critical)`` when known, else the node's own parameters (standalone).
+
+    Beyond the critical tension only when ``allow_beyond_critical`` is set for both: the
+    controller's guard would reject such setpoints otherwise, and a controller allowing it does
+    not make the softening node go there on its own.
+    """
+    if not (math.isfinite(own_margin) and 0.0 < own_margin <= 1.0):
+        raise ValueError(f"critical_margin must be in (0, 1], got {own_margin!r}")
+    if controller is None:
+        return StabilityLimit(float(own_margin), bool(own_allow),
+                              "own parameters (standalone: no controller values)")
+    margin, allow = controller
+    if not (math.isfinite(margin) and 0.0 < margin <= 1.0):
+        raise ValueError(f"the controller's critical_margin must be in (0, 1], got {margin!r}")
+    return StabilityLimit(float(margin), bool(own_allow) and bool(allow),
+                          f"controller {controller_name}")
 
 
 @dataclass(frozen=True)
@@ -217,6 +260,32 @@ def plan(curve: StiffnessCurve, command: SofteningCommand, *, tolerance: float =
                          (kmin, kmax), sol)
 
 
+def plan_within_limit(curve: StiffnessCurve, active: SofteningPlan) -> SofteningPlan:
+    """An active plan checked against a curve of a new stability limit (same theta_d).
+
+    Returns ``active`` itself when its T_d is still on the curve; otherwise a plan at the
+    largest T_d the new limit allows (``curve.t_max``: for a stiffness command the lowest
+    stiffness left, the nearest to the command since K falls with T_d), with a ``message``
+    that says so; ``ok`` False when theta_d is not reachable under the new limit at all.
+    """
+    if curve.total_tension.size and active.total_tension <= curve.t_max + 1e-9:
+        return active
+    cmd = active.command
+    why = (f"the active command (T_d = {active.total_tension:.3f} N) is beyond the new limit "
+           f"({curve.end_reason})")
+    if curve.total_tension.size == 0:
+        return SofteningPlan(False, f"{why}; theta_d = {cmd.theta_d:.4f} rad is not reachable "
+                                    "within it", cmd)
+    p = plan(curve, SofteningCommand(cmd.theta_d, total_tension=curve.t_max,
+                                     direction_rad=cmd.direction_rad))
+    if not p.ok:
+        return SofteningPlan(False, f"{why}; no plan at the limit: {p.message}", cmd)
+    from dataclasses import replace
+
+    return replace(p, message=f"{why}; re-planned to T_d = {p.total_tension:.3f} N (K = "
+                              f"{p.stiffness:.4g} N/m along {cmd.direction_rad:.4f} rad)")
+
+
 def _total_for_stiffness(curve: StiffnessCurve, k_target: float, direction: float,
                          tolerance: float) -> float:
     """T_d with K(T_d) = k_target: bracket on the curve, then solve with brentq."""
@@ -272,6 +341,7 @@ class SetpointRamp:
         th1, tot1 = target.command.theta_d, target.total_tension
         # the path of equilibria (theta, T_d) -> (T1, T2), solved once, warm-started
         self._path = [(t1_0, t2_0)]
+        self._states = [(float(th0), float(tot0))]  # (theta, T_d) of each path point
         prev = None
         for s in np.linspace(0.0, 1.0, substeps + 1)[1:]:
             th = th0 + s * (th1 - th0)
@@ -287,10 +357,23 @@ class SetpointRamp:
                 raise ValueError(f"no equilibrium on the ramp at theta = {th:.4f} rad, "
                                  f"T_d = {tot:.3f} N: {r.message}")
             self._path.append((r.t1, r.t2))
+            self._states.append((float(th), float(r.t1 + r.t2)))
             prev = r
         self._path[-1] = (target.t1, target.t2)
+        self._states[-1] = (float(th1), float(tot1))
         self._pos = 0.0  # position along the path in path-segment units
         self.setpoint = (float(t1_0), float(t2_0))
+
+    @property
+    def position(self) -> tuple[float, float]:
+        """(theta (rad), T_d (N)) of the equilibrium the setpoints are at (interpolated between
+        path points): the start of a ramp that takes over from this one."""
+        k = min(math.floor(self._pos), len(self._states) - 1)
+        if k == len(self._states) - 1:
+            return self._states[-1]
+        f = self._pos - k
+        (a_th, a_t), (b_th, b_t) = self._states[k], self._states[k + 1]
+        return a_th + f * (b_th - a_th), a_t + f * (b_t - a_t)
 
     @property
     def done(self) -> bool:

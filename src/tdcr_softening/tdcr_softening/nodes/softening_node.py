@@ -10,8 +10,22 @@ Default graph names (node ``softening`` in ``/tdcr``; all remappable):
   ``ramp_rate_n_per_s`` per tendon through inverse-statics equilibria;
 * ``softening/state`` (tdcr_msgs_py/SofteningState) and ``/diagnostics``.
 
-The statics core runs in process (the K(T_d) curve at each theta_d is computed once and cached);
-a rejected command leaves the last good one in force. Frames and signs: README.
+The statics core runs in process (the K(T_d) curve at each theta_d is computed once per
+stability limit and cached); a rejected command leaves the last good one in force. Frames and
+signs: README.
+
+One stability limit (issue 7): T_d <= ``limits.critical_margin`` x T_BP, the value the tension
+controller's guard uses. The node follows the controller named by ``controller_node`` (default
+``tension_controller`` in this node's namespace): its live ``limits.critical_margin`` and
+``allow_beyond_critical`` from ``/parameter_events``, and once at start from a non-blocking
+``get_parameters`` (AsyncParameterClient, retried until answered). Until the controller has
+answered (or with ``controller_node`` empty) the node's own parameters apply; the state's
+``limit_source`` and the diagnostics say which. Beyond T_BP only when ``allow_beyond_critical``
+is set for both. When a new limit puts the active command beyond it, the node re-plans it to
+the largest T_d the limit allows (same theta_d; the ramp starts from the current setpoints and
+never rises above the larger of the current T_d and the new limit) and says so in the state
+message and the log; when theta_d is not reachable within the new limit at all, it holds the
+current setpoints.
 """
 
 from __future__ import annotations
@@ -19,9 +33,11 @@ from __future__ import annotations
 import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterEvent
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from sensor_msgs.msg import JointState
 
 from tdcr_model.design import PRESETS, RobotDesign
@@ -32,10 +48,23 @@ from tdcr_msgs_py.msg import SofteningCommand as SofteningCommandMsg
 from tdcr_msgs_py.msg import SofteningState
 from tdcr_msgs_py.srv import SetSofteningCommand
 
-from ..planner import SetpointRamp, SofteningCommand, SofteningPlan, plan, stiffness_curve
+from ..planner import (
+    SetpointRamp,
+    SofteningCommand,
+    SofteningPlan,
+    StabilityLimit,
+    plan,
+    plan_within_limit,
+    shared_limit,
+    stiffness_curve,
+)
 
 DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
                  "second_moment_m4", "friction_coefficient")
+#: the controller's parameters that make the shared stability limit (same names here)
+LIMIT_PARAMETERS = ("limits.critical_margin", "allow_beyond_critical")
+#: period of the start-up query of the controller's limit until it answers (s)
+LIMIT_QUERY_PERIOD_S = 0.5
 DESIGN_UNITS = {"length_m": "m", "num_disks": "-", "hole_distance_m": "m",
                 "youngs_modulus_pa": "Pa", "second_moment_m4": "m^4",
                 "friction_coefficient": "-"}
@@ -67,12 +96,17 @@ class SofteningNode(Node):
                                        ParameterDescriptor(description=f"robot design: {name} "
                                                            f"({DESIGN_UNITS[name]})",
                                                            read_only=True))
-        self.declare_parameter("critical_margin", 0.95, ParameterDescriptor(
-            description="T_d <= critical_margin * T_BP (the controller's guard uses the same "
-                        "value) (-)", read_only=True,
+        self.declare_parameter("limits.critical_margin", 0.95, ParameterDescriptor(
+            description="T_d <= critical_margin * T_BP while the controller's own value is not "
+                        "known (standalone); the shared config/stability_limit.yaml sets it for "
+                        "both nodes (-)", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=1.0)]))
         self.declare_parameter("allow_beyond_critical", False, ParameterDescriptor(
-            description="allow T_d up to 1.5 T_BP (the stability criterion still applies)",
+            description="allow T_d up to 1.5 T_BP (the stability criterion still applies); "
+                        "with a controller only if it allows it too", read_only=True))
+        self.declare_parameter("controller_node", "tension_controller", ParameterDescriptor(
+            description="node whose limits.critical_margin and allow_beyond_critical are "
+                        "followed live (relative: in this node's namespace); empty: standalone",
             read_only=True))
         self.declare_parameter("stiffness_mode", "fixed-tensions", ParameterDescriptor(
             description="fixed-tensions (what a tension-controlled rig shows) or held-angle",
@@ -90,10 +124,10 @@ class SofteningNode(Node):
         self.mode = self.get_parameter("stiffness_mode").value
         if self.mode not in MODES:
             raise ValueError(f"stiffness_mode must be one of {', '.join(MODES)}")
-        margin = self.get_parameter("critical_margin").value
-        if self.get_parameter("allow_beyond_critical").value:
-            margin = 1.5
-        self.margin = margin
+        self.t_bp = euler_critical_tension(self.design)
+        self._own_limit = (self.get_parameter("limits.critical_margin").value,
+                           self.get_parameter("allow_beyond_critical").value)
+        self.limit: StabilityLimit = shared_limit(*self._own_limit)
         self.friction = self.get_parameter("friction").value
 
         self._curves: dict[float, object] = {}
@@ -115,14 +149,115 @@ class SofteningNode(Node):
         self._last_tick = None
         self.create_timer(self._period, self._tick)
         self.create_timer(1.0, self._diagnose)
-        self.get_logger().info(f"softening ready: T_BP = {euler_critical_tension(self.design):.3f}"
-                               f" N, limit {self.margin:.2f} T_BP, mode {self.mode}")
+        self.controller_name = self._resolve(self.get_parameter("controller_node").value)
+        self._controller: dict[str, object] = {}  # the controller's known limit parameters
+        if self.controller_name:
+            self.create_subscription(ParameterEvent, "/parameter_events",
+                                     self._on_parameter_event, qos_profile_parameter_events)
+            self._param_client = AsyncParameterClient(self, self.controller_name)
+            self._query_pending = False
+            self._query_timer = self.create_timer(LIMIT_QUERY_PERIOD_S, self._query_controller)
+        follows = (f"own parameters until {self.controller_name} answers"
+                   if self.controller_name else "own parameters (standalone)")
+        self.get_logger().info(f"softening ready: T_BP = {self.t_bp:.3f} N, limit "
+                               f"{self.limit.factor:.2f} T_BP ({follows}), mode {self.mode}")
+
+    # ------------------------------------------------------------------ the shared limit
+    def _resolve(self, name: str) -> str:
+        if not name or name.startswith("/"):
+            return name
+        return f"{self.get_namespace().rstrip('/')}/{name}"
+
+    @property
+    def total_tension_limit_n(self) -> float:
+        return self.limit.factor * self.t_bp
+
+    def _query_controller(self) -> None:
+        """Timer: ask the controller for its limit once its services are there (never waits)."""
+        if "limits.critical_margin" in self._controller:
+            self._query_timer.cancel()
+            return
+        if self._query_pending or not self._param_client.services_are_ready():
+            return
+        self._query_pending = True
+        future = self._param_client.get_parameters(list(LIMIT_PARAMETERS))
+        future.add_done_callback(self._on_controller_parameters)
+
+    def _on_controller_parameters(self, future) -> None:
+        self._query_pending = False
+        try:
+            values = future.result().values
+        except Exception as exc:  # a failed call is retried by the timer
+            self.get_logger().warn(f"get_parameters of {self.controller_name} failed: {exc}")
+            return
+        known = {name: parameter_value_to_python(v)
+                 for name, v in zip(LIMIT_PARAMETERS, values, strict=False)}
+        # an answer from the events since the query was sent is newer: keep it
+        self._update_controller({k: v for k, v in known.items()
+                                 if v is not None and k not in self._controller},
+                                "start-up query")
+
+    def _on_parameter_event(self, event: ParameterEvent) -> None:
+        if event.node != self.controller_name:
+            return
+        changes = {p.name: parameter_value_to_python(p.value)
+                   for p in (*event.new_parameters, *event.changed_parameters)
+                   if p.name in LIMIT_PARAMETERS}
+        if changes:
+            self._update_controller(changes, "parameter event")
+
+    def _update_controller(self, changes: dict, how: str) -> None:
+        self._controller.update(changes)
+        margin = self._controller.get("limits.critical_margin")
+        if margin is None:
+            return
+        allow = bool(self._controller.get("allow_beyond_critical", False))
+        try:
+            new = shared_limit(*self._own_limit, (float(margin), allow), self.controller_name)
+        except ValueError as exc:
+            self.get_logger().error(f"controller limit ignored ({how}): {exc}")
+            return
+        self._set_limit(new, how)
+
+    def _set_limit(self, new: StabilityLimit, how: str) -> None:
+        old, self.limit = self.limit, new
+        if new.factor == old.factor:
+            if new.source != old.source:
+                self.get_logger().info(f"stability limit {self.total_tension_limit_n:.3f} N "
+                                       f"({new.factor:.3f} T_BP) from {new.source} ({how})")
+            return
+        self._curves.clear()
+        self.get_logger().info(f"stability limit now {self.total_tension_limit_n:.3f} N "
+                               f"({new.factor:.3f} T_BP, was {old.factor:.3f}) from "
+                               f"{new.source} ({how})")
+        if self.active is None:
+            return
+        try:
+            p = plan_within_limit(self._curve(self.active.command.theta_d), self.active)
+        except Exception as exc:  # the node keeps serving
+            p = SofteningPlan(False, f"re-check failed: {exc}", self.active.command)
+        if p is self.active:
+            return
+        head = f"limit {self.total_tension_limit_n:.3f} N from {new.source}: "
+        if p.ok:
+            try:
+                self._start_ramp(p)
+            except ValueError as exc:
+                p = SofteningPlan(False, f"{p.message}; no stable ramp to it: {exc}",
+                                  p.command)
+        if p.ok:
+            self.active = p
+            self.message = head + p.message
+        else:
+            self.ramp = None  # hold the current setpoints
+            self.message = head + p.message + "; holding the current setpoints"
+        self.get_logger().warn(self.message)
 
     # ------------------------------------------------------------------ commands
     def _curve(self, theta_d: float):
         key = round(theta_d, 12)
         if key not in self._curves:
-            self._curves[key] = stiffness_curve(self.design, theta_d, margin=self.margin,
+            self._curves[key] = stiffness_curve(self.design, theta_d, margin=self.limit.factor,
                                                 mode=self.mode, friction_sign=self.friction)
         return self._curves[key]
 
@@ -139,20 +274,10 @@ class SofteningNode(Node):
             return self._reject(f"internal error: {exc}")
         if not p.ok:
             return self._reject(p.message)
-        if self.setpoint is None or self.active is None:
-            start_theta, start_total = 0.0, 0.0
-            start = (0.0, 0.0)
-        else:
-            start_theta, start_total = self.active.command.theta_d, self.active.total_tension
-            start = self.setpoint
         try:
-            self.ramp = SetpointRamp(self.design, (start_theta, start_total, *start), p,
-                                     self.get_parameter("ramp_rate_n_per_s").value,
-                                     self.friction)
+            self._start_ramp(p)
         except ValueError as exc:
             return self._reject(f"no stable ramp to the command: {exc}")
-        if self.setpoint is None:
-            self.setpoint = start
         self.active = p
         self.active_msg = msg
         self.message = "ok"
@@ -160,6 +285,22 @@ class SofteningNode(Node):
                                f"{p.total_tension:.3f} N (T1 = {p.t1:.3f}, T2 = {p.t2:.3f} N), "
                                f"K_xx = {p.kxx:.3f}, K_yy = {p.kyy:.3f} N/m")
         return p
+
+    def _start_ramp(self, p: SofteningPlan) -> None:
+        """A ramp from where the setpoints are (mid-ramp: the equilibrium the last ramp has
+        reached, not its target) to the plan; ValueError when there is none."""
+        if self.setpoint is None or self.active is None:
+            start_theta, start_total, start = 0.0, 0.0, (0.0, 0.0)
+        else:
+            start = self.setpoint
+            if self.ramp is not None:
+                start_theta, start_total = self.ramp.position
+            else:
+                start_theta, start_total = self.active.command.theta_d, self.active.total_tension
+        self.ramp = SetpointRamp(self.design, (start_theta, start_total, *start), p,
+                                 self.get_parameter("ramp_rate_n_per_s").value, self.friction)
+        if self.setpoint is None:
+            self.setpoint = start
 
     def _reject(self, reason: str) -> str:
         self.rejections += 1
@@ -198,6 +339,8 @@ class SofteningNode(Node):
         st = SofteningState()
         st.header.stamp = now.to_msg()
         st.message = self.message
+        st.total_tension_limit = float(self.total_tension_limit_n)
+        st.limit_source = self.limit.source
         if self.active is not None:
             p = self.active
             st.command = self.active_msg
@@ -219,7 +362,10 @@ class SofteningNode(Node):
         status.message = self.message
         values = {"rejected commands": self.rejections,
                   "active": self.active is not None,
-                  "ramping": self.ramp is not None and not self.ramp.done}
+                  "ramping": self.ramp is not None and not self.ramp.done,
+                  "T_d limit (N)": f"{self.total_tension_limit_n:.4f}",
+                  "limit (T_BP)": f"{self.limit.factor:.4f}",
+                  "limit source": self.limit.source}
         if self.active is not None:
             values.update({"T_d (N)": f"{self.active.total_tension:.4f}",
                            "K_xx (N/m)": f"{self.active.kxx:.4f}",
