@@ -18,11 +18,33 @@ GRAPH_TOPICS = {"/tdcr/predicted_shape", "/tdcr/measured_shape", "/tdcr/predicte
                 "/tdcr/measured_tip"}
 
 
-def test_simulated_rig_runs_the_demo_and_stops_by_itself(tmp_path):
+def _run_rig(tmp_path, *extra):
     p = subprocess.run([str(BIN / "tdcr_rig"), "--steps", "1", "--out", str(tmp_path / "bag"),
-                        "--logs", str(tmp_path / "logs")], capture_output=True, text=True,
-                       timeout=240, cwd=tmp_path)
+                        "--logs", str(tmp_path / "logs"), *extra], capture_output=True,
+                       text=True, timeout=240, cwd=tmp_path)
     assert p.returncode == 0, p.stdout + p.stderr
+    return p
+
+
+def test_simulated_rig_runs_the_demo_and_stops_by_itself(tmp_path):
+    _check_demo(_run_rig(tmp_path), tmp_path)
+
+
+def test_simulated_rig_in_one_process_runs_the_demo_and_stops_cleanly(tmp_path):
+    p = _run_rig(tmp_path, "--one-process")
+    assert "graph started in this process" in p.stdout
+    assert "motors released (emergency stop)" in p.stderr, p.stderr
+    assert "the graph's executor stopped" not in p.stderr, p.stderr
+    assert "never retrieved" not in p.stderr, p.stderr  # nothing destroyed under a callback
+    _check_demo(p, tmp_path)
+    from tdcr_softening.recording import read_bag
+
+    # the controller's last command, recorded in the same process: motors released
+    last = read_bag(tmp_path / "bag").messages["/tdcr/motor_commands"][-1][1]
+    assert list(last.data) == [0.0, 0.0]
+
+
+def _check_demo(p, tmp_path):
     out = p.stdout
     assert "summary" in out
     row = out.strip().splitlines()[-1].split()

@@ -3,9 +3,13 @@
     tdcr_rig                      # simulator (no hardware), demo, summary, stops by itself
     tdcr_rig --rig --port /dev/ttyACM0
     tdcr_rig --no-record --hold 4
+    tdcr_rig --one-process        # all nodes composed in this process
 
 Starts, each in its own process: the simulator (or with ``--rig`` the driver), the tension
 controller, the model node, the softening node and the recorder (a rosbag2 folder of the run).
+With ``--one-process`` the same nodes (same constructors, same parameters) are composed in this
+process on one MultiThreadedExecutor instead; the driver, a lifecycle node, configures and
+activates itself as in its own process (its ``autostart``).
 Then it sends the demo: theta_d = -pi/4 at three stiffness levels as in the paper's Sec. V.C,
 waits for each to settle, prints a line per second (setpoints, measured tensions, predicted and
 measured tip angle, predicted stiffness, stability margin) and a final summary, releases the
@@ -15,6 +19,7 @@ motors (emergency stop) and stops every process. Ctrl-C does the same at any tim
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import os
 import shutil
@@ -22,13 +27,17 @@ import signal
 import statistics
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import PoseStamped
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
@@ -137,6 +146,100 @@ def _stop(running) -> None:
         log.close()
 
 
+#: the node class of each executable, for ``--one-process`` (module, class)
+NODE_CLASSES = {"simulator_node": ("tdcr_driver.nodes.simulator_node", "SimulatorNode"),
+                "driver_node": ("tdcr_driver.nodes.driver_node", "DriverNode"),
+                "tension_controller": ("tdcr_driver.nodes.tension_controller_node",
+                                       "TensionControllerNode"),
+                "model_node": ("tdcr_model.nodes.model_node", "ModelNode"),
+                "softening_node": ("tdcr_softening.nodes.softening_node", "SofteningNode"),
+                "tdcr_record": ("tdcr_softening.nodes.recorder_node", "RecorderNode")}
+
+
+#: Python's thread switch interval in ``--one-process`` (s): see OneProcessGraph
+GIL_SWITCH_INTERVAL_S = 0.0005
+
+
+class OneProcessGraph:
+    """The graph's nodes composed in this process: each built by the constructor its own
+    ``main()`` uses, with the same arguments (``cli_args``: ``--ros-args`` of that process; the
+    recorder's ``-o`` as its ``output`` parameter), all on one MultiThreadedExecutor spun in a
+    background thread (each node keeps its callbacks in its own groups, so one node's long
+    callback, e.g. a K(T_d) curve, does not stop the controller's loop)."""
+
+    def __init__(self, procs):
+        self.nodes: list[tuple[str, object]] = []
+        self.error: BaseException | None = None
+        try:
+            for name, cmd in procs:
+                module, cls = NODE_CLASSES[cmd[0]]
+                node_class = getattr(importlib.import_module(module), cls)
+                if cmd[0] == "tdcr_record":
+                    out = cmd[cmd.index("-o") + 1]
+                    node = node_class(parameter_overrides=[Parameter("output", value=out)])
+                else:
+                    node = node_class(cli_args=cmd[1:])
+                self.nodes.append((name, node))
+        except BaseException:
+            self._destroy()
+            raise
+        # all nodes share one GIL: with Python's default 5 ms switch interval the executor's
+        # threads queue behind each other long enough for the controller to see the
+        # simulator's 100 Hz measurements as stale (> 150 ms) several times a minute
+        sys.setswitchinterval(GIL_SWITCH_INTERVAL_S)
+        self.executor = MultiThreadedExecutor(num_threads=len(self.nodes) + 2)
+        for _, node in self.nodes:
+            self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name="tdcr_rig graph", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            while not self._stop.is_set() and rclpy.ok():
+                self.executor.spin_once(timeout_sec=0.1)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        except Exception as exc:  # reported by stop(); a shut-down context is a stop too
+            if rclpy.ok():
+                self.error = exc
+
+    def stop(self) -> None:
+        """Stop spinning (no new callbacks, the running ones finish), close the bag, release
+        the hardware, destroy the nodes."""
+        self._stop.set()
+        self._thread.join(timeout=10.0)
+        self._drain(timeout_s=10.0)
+        self.executor.shutdown(timeout_sec=10.0)
+        self._destroy()
+        if self.error is not None:
+            print(f"tdcr_rig: the graph's executor stopped with {self.error!r}",
+                  file=sys.stderr)
+
+    def _drain(self, timeout_s: float) -> None:
+        """Wait for the callbacks still running on the executor's thread pool. rclpy 7.1's
+        ``Executor.shutdown`` does not wait for them (its check of ``_is_shutdown`` comes after
+        setting it), and a node destroyed under a running callback raises InvalidHandle in it;
+        the handler list is private, hence the getattr."""
+        deadline = time.monotonic() + timeout_s
+        for handler in list(getattr(self.executor, "_futures", [])):
+            while not handler.done() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            if handler.done() and handler.exception() is not None and self.error is None:
+                self.error = handler.exception()
+
+    def _destroy(self) -> None:
+        for _name, node in reversed(self.nodes):
+            if hasattr(node, "close"):  # the recorder: a readable bag
+                counts = node.close()
+                print(f"tdcr_rig: bag {node.bag_path} closed: {sum(counts.values())} messages "
+                      f"on {len(counts)} topics")
+            if hasattr(node, "shutdown_hardware"):  # the driver: motors released, link closed
+                node.shutdown_hardware()
+            node.destroy_node()
+        self.nodes = []
+
+
 def _call(node, ex, client, request, timeout=30.0):
     if not client.wait_for_service(timeout_sec=timeout):
         return None
@@ -151,8 +254,22 @@ def run(args) -> int:
     env = dict(os.environ)
     log_dir = Path(args.logs)
     log_dir.mkdir(parents=True, exist_ok=True)
-    running = _start(_processes(args, env), env, log_dir)
-    rclpy.init()
+    procs = _processes(args, env)
+    running, graph = [], None
+    # Ctrl-C / SIGTERM raise KeyboardInterrupt here and leave the context valid (rclpy's own
+    # handler would shut it down first), so the emergency stop below still reaches the
+    # controller and every node is stopped
+    signal.signal(signal.SIGTERM, _interrupt)
+    if args.one_process:
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            graph = OneProcessGraph(procs)
+        except BaseException:
+            rclpy.try_shutdown()
+            raise
+    else:
+        running = _start(procs, env, log_dir)
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("tdcr_rig")
     ex = rclpy.executors.SingleThreadedExecutor()
     ex.add_node(node)
@@ -181,8 +298,10 @@ def run(args) -> int:
     summary = []
     stopped_by_user = False
     try:
-        print(f"tdcr_rig: {'rig (driver)' if args.rig else 'simulator'} graph started; logs in "
-              f"{log_dir}{'' if args.no_record else f', bag {args.out}'}")
+        where = ("in this process (--one-process; node logs on stderr)" if graph else
+                 f"logs in {log_dir}")
+        print(f"tdcr_rig: {'rig (driver)' if args.rig else 'simulator'} graph started {where}"
+              f"{'' if args.no_record else f', bag {args.out}'}")
         # the controller starts by itself (wiring check, pretension); a start-up disturbed by
         # the load of five processes starting together (a stale measurement, a transient on
         # the other tendon) ends in FAULT: start it again once everything runs
@@ -228,16 +347,24 @@ def run(args) -> int:
     except KeyboardInterrupt:
         stopped_by_user = True
     finally:
-        _call(node, ex, estop, Trigger.Request(), timeout=5.0)  # motors released
+        released = _call(node, ex, estop, Trigger.Request(), timeout=5.0)  # motors released
+        print("tdcr_rig: motors released (emergency stop)" if released and released.success
+              else "tdcr_rig: the emergency stop was not answered", file=sys.stderr)
         ex.shutdown()
         node.destroy_node()
-        rclpy.shutdown()
+        if graph is not None:
+            graph.stop()
+        rclpy.try_shutdown()
         _stop(running)
     _print_summary(summary, args)
     return 130 if stopped_by_user else (0 if len(summary) == args.steps else 1)
 
 
 MODE_RUNNING, MODE_FAULT = 2.0, 3.0
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def _controller_running(node, ex, enable, live: Live, attempts: int = 3,
@@ -326,6 +453,9 @@ def main(argv=None) -> int:
     p.add_argument("--hold", type=float, default=2.0, help="seconds averaged per step")
     p.add_argument("--timeout", type=float, default=40.0, help="seconds allowed per step")
     p.add_argument("--time-scale", type=float, default=1.0, help="simulator speed-up")
+    p.add_argument("--one-process", action="store_true",
+                   help="compose all nodes in this process (one MultiThreadedExecutor) "
+                        "instead of one process per node")
     p.add_argument("--limit-file", default=None,
                    help="parameter file of the shared stability limit, passed to the controller "
                         "and the softening node (default: tdcr_softening's "
