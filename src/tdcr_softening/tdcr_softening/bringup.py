@@ -371,12 +371,17 @@ def _controller_running(node, ex, enable, live: Live, attempts: int = 3,
                         timeout_s: float = 30.0) -> bool:
     for attempt in range(attempts + 1):
         t0 = time.monotonic()
+        # after a restart, states of the old FAULT may still be queued: a FAULT counts only
+        # once the controller has been seen out of it
+        restarted = attempt == 0
         while time.monotonic() - t0 < timeout_s:
             ex.spin_once(timeout_sec=0.05)
             if live.controller_mode == MODE_RUNNING:
                 return True
-            if live.controller_mode == MODE_FAULT:
+            if live.controller_mode == MODE_FAULT and restarted:
                 break
+            if live.controller_mode not in (None, MODE_FAULT):
+                restarted = True
         if attempt < attempts:
             print(f"tdcr_rig: controller start-up failed, restarting it ({attempt + 1}/"
                   f"{attempts})")
