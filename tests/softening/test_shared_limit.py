@@ -127,3 +127,13 @@ def test_softening_follows_the_controllers_margin_and_rejects_above_it(graph):
     res = _call(ex, cmd, SetSofteningCommand.Request(command=SofteningCommand(
         tip_angle=THETA, mode=SofteningCommand.MODE_TOTAL_TENSION, total_tension=15.0)))
     assert res.success, res.message
+
+    # a limit below the smallest T_d of theta_d: nothing to re-plan to, the setpoints hold
+    _set_controller_margin(graph, 0.1)
+    _wait(ex, lambda: _limit_is(graph, 0.1), what="the limit 0.1 T_BP")
+    _wait(ex, lambda: "holding the current setpoints" in got["state"][-1].message,
+          what="the hold message")
+    assert "not reachable" in got["state"][-1].message
+    n = len(got["sp"])
+    _wait(ex, lambda: len(got["sp"]) > n + 5, what="more setpoints")
+    assert all(sp == got["sp"][n] for sp in got["sp"][n:]), "setpoints moved while held"

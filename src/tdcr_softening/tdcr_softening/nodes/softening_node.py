@@ -133,6 +133,7 @@ class SofteningNode(Node):
         self._curves: dict[float, object] = {}
         self.active: SofteningPlan | None = None
         self.ramp: SetpointRamp | None = None
+        self._ramp_held = False  # a new limit left the active command unreachable: hold
         self.setpoint: tuple[float, float] | None = None
         self.message = "no command yet"
         self.rejections = 0
@@ -249,7 +250,7 @@ class SofteningNode(Node):
             self.active = p
             self.message = head + p.message
         else:
-            self.ramp = None  # hold the current setpoints
+            self._ramp_held = True  # hold the current setpoints (the ramp keeps its position)
             self.message = head + p.message + "; holding the current setpoints"
         self.get_logger().warn(self.message)
 
@@ -299,6 +300,7 @@ class SofteningNode(Node):
                 start_theta, start_total = self.active.command.theta_d, self.active.total_tension
         self.ramp = SetpointRamp(self.design, (start_theta, start_total, *start), p,
                                  self.get_parameter("ramp_rate_n_per_s").value, self.friction)
+        self._ramp_held = False
         if self.setpoint is None:
             self.setpoint = start
 
@@ -327,7 +329,7 @@ class SofteningNode(Node):
         dt = self._period if self._last_tick is None else \
             max(0.0, (now - self._last_tick).nanoseconds * 1e-9)
         self._last_tick = now
-        if self.ramp is not None:
+        if self.ramp is not None and not self._ramp_held:
             self.setpoint = self.ramp.advance(min(dt, 5 * self._period))
         if self.setpoint is not None and self.active is not None:
             msg = JointState(name=["tendon_1", "tendon_2"], effort=list(self.setpoint))
@@ -362,7 +364,8 @@ class SofteningNode(Node):
         status.message = self.message
         values = {"rejected commands": self.rejections,
                   "active": self.active is not None,
-                  "ramping": self.ramp is not None and not self.ramp.done,
+                  "ramping": (self.ramp is not None and not self.ramp.done
+                              and not self._ramp_held),
                   "T_d limit (N)": f"{self.total_tension_limit_n:.4f}",
                   "limit (T_BP)": f"{self.limit.factor:.4f}",
                   "limit source": self.limit.source}
