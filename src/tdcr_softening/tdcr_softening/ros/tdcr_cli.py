@@ -241,31 +241,44 @@ def cmd_status(node: Node, args) -> int:
         return sorted((n, t[0]) for n, t in node.get_topic_names_and_types()
                       if n.startswith(NAMESPACE + "/") and t)
 
-    # discovery: until the topic list has not changed for STABLE_S (at most DISCOVERY_S)
+    def graph():
+        nodes = sorted(node.get_node_names_and_namespaces())
+        return graph_topics(), nodes
+
+    def subscribe(topics):
+        for name, type_name in topics:
+            if name in stamps:
+                continue
+            try:
+                cls = import_type(type_name)
+            except (ImportError, AttributeError, ValueError):
+                continue
+            stamps[name] = []
+
+            def bump(_msg, key=name):
+                stamps[key].append(time.monotonic())
+
+            node.create_subscription(cls, name, bump, _qos_for(node, name))
+
+    # discovery: until the topic and node lists have not changed for STABLE_S (at most
+    # DISCOVERY_S); topics discovered later still join during the measurement
     t_start = time.monotonic()
-    topics, since = graph_topics(), time.monotonic()
+    seen, since = graph(), time.monotonic()
     while time.monotonic() - t_start < DISCOVERY_S and (
-            not topics or time.monotonic() - since < STABLE_S):
+            not seen[0] or time.monotonic() - since < STABLE_S):
         rclpy.spin_once(node, timeout_sec=0.05)
-        now_topics = graph_topics()
-        if now_topics != topics:
-            topics, since = now_topics, time.monotonic()
-    for name, type_name in topics:
-        try:
-            cls = import_type(type_name)
-        except (ImportError, AttributeError, ValueError):
-            continue
-        stamps[name] = []
-
-        def bump(_msg, key=name):
-            stamps[key].append(time.monotonic())
-
-        node.create_subscription(cls, name, bump, _qos_for(node, name))
+        now_seen = graph()
+        if now_seen != seen:
+            seen, since = now_seen, time.monotonic()
+    subscribe(seen[0])
     node.create_subscription(DiagnosticArray, "/diagnostics",
                              lambda m: diags.update({s.name: s for s in m.status}), 50)
-    t0 = time.monotonic()
+    t0 = next_check = time.monotonic()
     while time.monotonic() - t0 < args.seconds:
         rclpy.spin_once(node, timeout_sec=0.05)
+        if time.monotonic() >= next_check:
+            subscribe(graph_topics())
+            next_check = time.monotonic() + 0.25
     nodes = sorted(f"{ns.rstrip('/')}/{n}" for n, ns in node.get_node_names_and_namespaces()
                    if n != node.get_name())
     print("nodes:")
