@@ -33,16 +33,15 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import os
-import random
 import statistics
 import subprocess
 import sys
-import tempfile
 import textwrap
 import threading
 import time
 from pathlib import Path
+
+from ros_isolation import isolate_ros
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -126,15 +125,6 @@ while time.monotonic() < end:
     ex.spin_once(timeout_sec=0.1)
 node.destroy_node(); rclpy.shutdown()
 """)
-
-
-def _isolate_ros() -> None:
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if "ROS_LOG_DIR" not in os.environ:
-        tmp = tempfile.mkdtemp(prefix="tdcr-bench-")
-        os.environ["ROS_LOG_DIR"] = os.path.join(tmp, "log")
-        os.environ.setdefault("ROS_HOME", os.path.join(tmp, "home"))
 
 
 def _percentile(sorted_values: list[float], q: float) -> float:
@@ -335,7 +325,7 @@ def run_latency(obs: Observer, seconds: float, rate: float = 20.0) -> dict:
 
 
 def run(seconds: float, latency_seconds: float) -> dict:
-    _isolate_ros()
+    isolate_ros()
     obs = Observer()
     try:
         result = {"seconds": seconds, "latency_seconds": latency_seconds,

@@ -21,16 +21,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import random
 import statistics
 import subprocess
 import sys
-import tempfile
 import textwrap
 import threading
 import time
 from pathlib import Path
+
+from ros_isolation import isolate_ros
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -69,15 +68,6 @@ BARE_PUBLISHER = textwrap.dedent("""
     node.destroy_node()
     rclpy.shutdown()
 """)
-
-
-def _isolate_ros() -> None:
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if "ROS_LOG_DIR" not in os.environ:
-        tmp = tempfile.mkdtemp(prefix="tdcr-bench-")
-        os.environ["ROS_LOG_DIR"] = os.path.join(tmp, "log")
-        os.environ.setdefault("ROS_HOME", os.path.join(tmp, "home"))
 
 
 def _stats(latencies_s: list[float]) -> dict:
@@ -133,7 +123,7 @@ def _make_id_fake():
 
 
 def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
-    _isolate_ros()
+    isolate_ros()
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data

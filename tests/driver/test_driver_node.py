@@ -13,7 +13,6 @@ import sys
 import time
 
 import pytest
-import rclpy
 from driver_helpers import TIMEOUT_S, RosClient, diag_value, start_driver, stop_driver, wait_until
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -24,14 +23,6 @@ from tdcr_driver import protocol as p
 from tdcr_driver.fake_device import FakeArduino, FakePmxServer, FakeTendonPlant, PlantParameters
 
 SLACK_S = 0.25   # added to the timing bounds (a shared, noisy VM)
-
-
-@pytest.fixture(scope="module")
-def ros_context():
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 class Rig:

@@ -7,18 +7,9 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
-import pytest
 import rclpy
 import yaml
 from driver_helpers import BIN, CONFIG, ROOT
-
-
-@pytest.fixture(scope="module")
-def ros_context():
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 def test_console_script_and_share_files_are_installed():

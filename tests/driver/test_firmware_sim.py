@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-import rclpy
 import serial
 from driver_helpers import (
     ROOT,
@@ -60,14 +59,6 @@ def build(tmp_path_factory):
                              timeout=300)
         assert run.returncode == 0, f"{script}:\n{run.stdout}{run.stderr}"
     return out
-
-
-@pytest.fixture(scope="module")
-def ros_context():
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.shutdown(context=ctx)
 
 
 @dataclass(frozen=True)
