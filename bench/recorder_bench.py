@@ -54,7 +54,8 @@ def main(argv=None) -> int:
         "/tdcr/tendon_tensions"].append((m.header.stamp.sec, m.header.stamp.nanosec)),
         qos_profile_sensor_data)
     node.create_subscription(Float64MultiArray, "/tdcr/motor_commands", lambda m: got[
-        "/tdcr/motor_commands"].append(tuple(m.data)), QoSProfile(depth=1000))
+        "/tdcr/motor_commands"].append((time.time_ns(), tuple(m.data))),
+        QoSProfile(depth=1000))
     pub = node.create_publisher(JointState, "/tdcr/tension_setpoints", QoSProfile(depth=10))
     bag = Path(tempfile.mkdtemp(prefix="tdcr-soak-")) / "bag"
     rec = subprocess.Popen([str(bindir / "tdcr_record"), "-o", str(bag)],
@@ -82,25 +83,40 @@ def main(argv=None) -> int:
         node.destroy_node()
         rclpy.shutdown()
     data = read_bag(bag)
+    # Compared where both listened (the recorder and this subscriber are matched seconds apart
+    # on a loaded machine; the recorder stops first): tensions by header stamp over the common
+    # span, reliable commands by receive time (system clock, this host) over the common span
+    # less 0.5 s at each end, where the bag's run must be exactly a run of the subscriber's.
     rows = {}
+    margin_ns = 500_000_000
     for topic in got:
         msgs = data.messages.get(topic, [])
-        if topic.endswith("tendon_tensions"):
-            keys = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in msgs]
-        else:
-            keys = [tuple(m.data) for _, m in msgs]
         times = [t for t, _ in msgs]
         span = (times[-1] - times[0]) * 1e-9 if len(times) > 1 else 0.0
-        if topic.endswith("tendon_tensions") and keys:
-            window = [k for k in got[topic] if keys[0] <= k <= keys[-1]]
-            diff = len(set(window) ^ set(keys))
+        sub = got[topic]
+        if not msgs or not sub:
+            rows[topic] = {"bag": len(msgs), "subscriber_in_window": 0, "compared": 0,
+                           "difference": max(len(msgs), len(sub)), "rate_hz": 0.0}
+            continue
+        if topic.endswith("tendon_tensions"):
+            keys = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in msgs]
+            lo, hi = max(keys[0], sub[0]), min(keys[-1], sub[-1])
+            in_bag = [k for k in keys if lo <= k <= hi]
+            window = [k for k in sub if lo <= k <= hi]
+            diff = len(set(window) ^ set(in_bag))
         else:
-            n = len(keys)
-            starts = [i for i in range(len(got[topic]) - n + 1) if got[topic][i:i + n] == keys]
-            window = got[topic][starts[0]:starts[0] + n] if starts else []
-            diff = 0 if starts else abs(len(got[topic]) - n)
-        rows[topic] = {"bag": len(keys), "subscriber_in_window": len(window),
-                       "difference": diff, "rate_hz": len(keys) / span if span else 0.0}
+            lo = max(times[0], sub[0][0]) + margin_ns
+            hi = min(times[-1], sub[-1][0]) - margin_ns
+            in_bag = [tuple(m.data) for t, m in msgs if lo <= t <= hi]
+            data_sub = [d for _, d in sub]
+            n = len(in_bag)
+            starts = [i for i in range(len(data_sub) - n + 1)
+                      if data_sub[i] == in_bag[0] and data_sub[i:i + n] == in_bag] if n else []
+            window = [d for t, d in sub if lo <= t <= hi]
+            diff = 0 if starts else max(1, abs(len(window) - n))
+        rows[topic] = {"bag": len(msgs), "subscriber_in_window": len(window),
+                       "compared": len(in_bag), "difference": diff,
+                       "rate_hz": len(msgs) / span if span else 0.0}
     ok = rc == 0 and rows["/tdcr/motor_commands"]["difference"] == 0
     report = {"seconds": args.seconds, "recorder_exit": rc, "rows": rows, "pass": ok,
               "bag": str(bag)}
@@ -108,10 +124,11 @@ def main(argv=None) -> int:
         print(json.dumps(report))
         return 0
     print(f"recorder soak: {args.seconds:g} s of the simulated rig (recorder exit {rc})")
-    print(f"{'topic':28} {'bag':>8} {'subscriber':>11} {'diff':>6} {'rate Hz':>8}")
+    print(f"{'topic':28} {'bag':>8} {'compared':>9} {'subscriber':>11} {'diff':>6} "
+          f"{'rate Hz':>8}")
     for topic, r in rows.items():
-        print(f"{topic:28} {r['bag']:8d} {r['subscriber_in_window']:11d} {r['difference']:6d} "
-              f"{r['rate_hz']:8.2f}")
+        print(f"{topic:28} {r['bag']:8d} {r['compared']:9d} {r['subscriber_in_window']:11d} "
+              f"{r['difference']:6d} {r['rate_hz']:8.2f}")
     print(f"reliable topics identical: {'pass' if ok else 'FAIL'}")
     return 0
 
