@@ -19,7 +19,9 @@ Per tendon j (1, 2), from the motor command to the measured tension:
   **Approximation** (:class:`TendonPaths`): ``s`` is linear in T1 - T2 with the robot's
   small-deflection compliance from the frictionless statics, plus a tip-force offset from the
   full statics (solved every ``statics_period_s``, default 20 ms, at the current tensions),
-  low-pass filtered. A slack tendon (``q_j < s_j``) carries no tension. The robot is
+  low-pass filtered, and linearised in the tensions about them (its gradient by forward
+  differences of the full statics), so the tensions are solved implicitly with the loaded
+  robot's compliance. A slack tendon (``q_j < s_j``) carries no tension. The robot is
   quasi-static (its
   dynamics are much faster than the motors').
 * **Force sensor and amplifier**: the sensor sees the tension at the base; the PMX-like
@@ -53,6 +55,8 @@ NEWTON_ITERATIONS = 4
 STATICS_TIME_LIMIT_S = 0.05
 #: Differential tension (N) at which the small-deflection path compliance is evaluated.
 PATH_PROBE_N = 0.5
+#: Tension step (N) of the forward differences of the tip-force offset's gradient.
+OFFSET_GRADIENT_STEP_N = 0.05
 
 
 @dataclass(frozen=True)
@@ -184,7 +188,13 @@ class TendonPaths:
     inextensible, so equal tensions do not change the paths), plus an offset ``o`` for the tip
     force: ``o = s(T*, f_e) - s(T*, 0)`` from two forward-statics solves at the current tensions
     T*, refreshed by :meth:`refresh` (every ``statics_period_s``) and low-pass filtered (time
-    constant ``offset_time_constant_s``) so the tensions never jump. The large-deflection
+    constant ``offset_time_constant_s``) so the tensions never jump, plus its first-order change
+    ``J (T - T*)`` with ``J = do/dT`` at T* (forward differences, four more solves). Without
+    ``J`` the offset would follow the tensions only through the refreshes, an explicit loop of
+    gain ``-(I/k_s + C)^-1 J`` (eigenvalues -2 to -65 for 5-15 g on the paper's robot at
+    theta_d = -pi/4, T_t = 9-17 N): the tensions oscillated and diverged under a hung weight.
+    With ``J`` in the gradient the tensions are solved implicitly with the loaded compliance
+    ``C + J`` and the remaining loop (the filter's lag) has a gain in (-1, 0). The large-deflection
     softening of the paths (and everything beyond T_BP) is not in the tension dynamics; the
     published configuration is always the full statics (friction, tip force) at T*.
     """
@@ -204,10 +214,17 @@ class TendonPaths:
         self.last_failure = None
         self.offset = np.zeros(2)
         self._offset_target = np.zeros(2)
+        #: ``J = do/dT`` (2x2, m/N) at the tensions ``_offset_at`` (N) of the last refresh.
+        self.offset_gradient = np.zeros((2, 2))
+        self._offset_at = np.zeros(2)
+        self._probes: list[tuple[StaticsResult | None, StaticsResult | None]] = [(None, None)] * 2
 
     def shortening(self, tensions) -> tuple[np.ndarray, np.ndarray]:
         """``s`` (m) at the tensions (N) and its gradient (2x2, m/N)."""
-        return self.gradient @ np.asarray(tensions, dtype=float) + self.offset, self.gradient
+        t = np.asarray(tensions, dtype=float)
+        s = (self.gradient @ t + self.offset
+             + self.offset_gradient @ (t - self._offset_at))
+        return s, self.gradient + self.offset_gradient
 
     def _solve(self, t1, t2, tip, warm):
         r = forward_statics(self.design, t1, t2, tip, x0=warm, friction_sign=self.friction_sign,
@@ -233,12 +250,29 @@ class TendonPaths:
         self.result = r
         if tip.magnitude_n == 0.0:
             self._offset_target = np.zeros(2)
+            self.offset_gradient = np.zeros((2, 2))
+            self._offset_at = np.array([t1, t2])
             return True
         free = self._solve(t1, t2, NO_FORCE, self._unloaded)
         if free is None:
             return False
         self._unloaded = free
-        self._offset_target = _shortening(r) - _shortening(free)
+        target = _shortening(r) - _shortening(free)
+        grad = np.zeros((2, 2))
+        h = OFFSET_GRADIENT_STEP_N
+        for j in range(2):
+            probe = [t1, t2]
+            probe[j] += h
+            warm_f, warm_0 = self._probes[j]
+            rf = self._solve(*probe, tip, warm_f or r)
+            r0 = self._solve(*probe, NO_FORCE, warm_0 or free)
+            if rf is None or r0 is None:
+                return False
+            self._probes[j] = (rf, r0)
+            grad[:, j] = (_shortening(rf) - _shortening(r0) - target) / h
+        self._offset_target = target
+        self.offset_gradient = grad
+        self._offset_at = np.array([t1, t2])
         return True
 
     def relax_offset(self, dt_s: float) -> None:
