@@ -141,9 +141,18 @@ def _stiffness(args, out: list[str]) -> dict:
         from .experiment_plots import plot_stiffness
 
         plot_stiffness(result, args.plot, title=Path(args.bag).name)
-    out.append(f"bag {args.bag}: {len(result.trials)} trials, "
-               f"{sum(s.kept for s in result.segments)} of {len(result.segments)} load "
-               f"segments kept; design: {result.design_source}")
+    out.extend(stiffness_table(result))
+    if args.plot:
+        out.append(f"wrote {args.plot}")
+    return result.as_dict()
+
+
+def stiffness_table(result) -> list[str]:
+    """The lines of the stiffness table of a :class:`StiffnessExperiment` (also printed by
+    ``tdcr_experiment stiffness`` at the end of a run)."""
+    out = [f"bag {result.path}: {len(result.trials)} trials, "
+           f"{sum(s.kept for s in result.segments)} of {len(result.segments)} load "
+           f"segments kept; design: {result.design_source}"]
     out.append(f"{'T_t (N)':>8} {'trials':>6} {'n':>4} {'K (N/m)':>9} {'95% CI (N/m)':>19} "
                f"{'R^2':>7} {'K_pred':>9} {'err %':>7} {'K_lin':>9}")
     for g in result.groups:
@@ -162,9 +171,7 @@ def _stiffness(args, out: list[str]) -> dict:
             out.append(f"         model: {pred.message}")
     for note in result.notes:
         out.append(f"note: {note}")
-    if args.plot:
-        out.append(f"wrote {args.plot}")
-    return result.as_dict()
+    return out
 
 
 def _tracking(args, out: list[str]) -> dict:
