@@ -1,0 +1,603 @@
+"""``tdcr_experiment stiffness``: the scripted stiffness experiment of Sec. V.C (Fig. 16-18).
+
+    tdcr_experiment stiffness                          # simulator: starts the graph itself
+    tdcr_experiment stiffness --rig --port /dev/ttyACM0  # the rig: prompts to hang the weights
+    tdcr_experiment stiffness --attach [--rig]         # a graph that is already running
+    tdcr_experiment stiffness --tensions min 13 17 --trials 3 --plot fig18.png --json out.json
+
+At theta_d (default -pi/4) and each total tension (default ``min 13 17``; ``min`` = the
+planner's minimum feasible total tension at theta_d plus ``--min-margin``), per repetition:
+command the configuration through the softening node (MODE_TOTAL_TENSION), wait until the
+setpoints have arrived and the measured tensions track them, publish a zero ``tip_force``
+(unloaded reference), then hang the weights (default 2, 5, 7, 10, 12, 15 g) one by one pulling
+along ``--direction`` (default -y0), each held ``--settle`` + ``--window`` seconds (longer while
+the tensions still recover from the load), take the weight off and return to the straight robot.
+On the simulator the published ``tip_force`` is the load (the simulator applies it); on the rig
+the operator is prompted ("hang 5 g, press Enter") and the same message is published as the
+record. Everything goes into a rosbag2 folder (default ``runs/stiffness_<time>``, the recorder
+``tdcr_record``); at the end the bag is closed and analysed
+(:func:`tdcr_softening.experiment_analysis.analyse_stiffness`): measured K per total tension
+with its 95 % interval and R^2, the nonlinear model prediction at the same loads with the
+tensions held, the error in %, and the linearised prediction.
+
+Ctrl-C (or SIGTERM) at any time: the tip force is released (a zero ``tip_force``), the motors
+are released (the controller's emergency stop), the bag is closed, the processes the script
+started are stopped; exit code 130. Exit code 1 when the experiment could not run (the
+controller is not running, the softening node rejected a command: its message is printed, a
+configuration did not settle), 2 for a bad argument.
+
+The process list is the one of ``tdcr_rig`` (:mod:`tdcr_softening.bringup`); the processes are
+started in their own session, so a Ctrl-C in the terminal reaches only this script, which then
+stops them in order (motors first, the recorder last).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import select
+import signal
+import subprocess
+import sys
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rcl_interfaces.srv import GetParameters
+from rclpy.parameter import parameter_value_to_python
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_msgs_py.msg import SofteningCommand, SofteningState
+from tdcr_msgs_py.srv import SetSofteningCommand
+
+from . import bringup
+from .analysis import PAPER_WEIGHTS_G
+from .stiffness_protocol import (
+    DEFAULT_DIRECTION_RAD,
+    DEFAULT_THETA_D,
+    DEFAULT_TOTALS,
+    MIN_MARGIN_N,
+    STRAIGHT_TOTAL_N,
+    Configure,
+    ExperimentPlan,
+    Load,
+    Straight,
+    Unload,
+    experiment_steps,
+    feasible_curve,
+    resolve_totals,
+    tracking_settled,
+)
+
+PROG = "tdcr_experiment"
+NS = "/tdcr"
+FRAME_ID = "tdcr_base"
+#: Extra time a load is held beyond settle + window (s), so receive-time jitter at the
+#: recorder never makes a segment shorter than the analysis needs.
+HOLD_MARGIN_S = 0.2
+#: The measured tensions track the setpoints when their means over ``TRACK_WINDOW_S`` are
+#: within ``TRACK_TOL_N`` of them (tdcr_rig uses the same tolerance).
+TRACK_TOL_N = 0.03
+TRACK_WINDOW_S = 0.5
+#: Readings kept for the tracking check (100 Hz tensions: 10 s).
+MEASURED_HISTORY = 1000
+DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
+                 "second_moment_m4", "friction_coefficient")
+
+
+class ExperimentAbortError(Exception):
+    """The experiment cannot go on (exit code 1); the message says why."""
+
+
+@dataclass
+class _Live:
+    """What the script's node has seen (monotonic times, s)."""
+
+    setpoint: tuple[float, float] | None = None
+    measured: deque = field(default_factory=lambda: deque(maxlen=MEASURED_HISTORY))
+    tip: tuple[float, float] | None = None
+    state: SofteningState | None = None
+    controller_mode: float | None = None
+
+
+def _say(*parts, **kw) -> None:
+    print(f"{PROG}:", *parts, flush=True, **kw)
+
+
+# ---------------------------------------------------------------------------- processes
+def _processes(args) -> list[tuple[str, list[str]]]:
+    """The processes to start: tdcr_rig's graph (simulator or driver, controller, model,
+    softening node, recorder) or, with --attach, the recorder alone."""
+    ros = ["--ros-args", "--log-level", "warn"]
+    # the recorder under its own name when attached (the graph may have one already)
+    rec_name = "stiffness_recorder" if args.attach else "recorder"
+    recorder = ("recorder", ["tdcr_record", "-o", str(args.bag), *ros,
+                             "-r", f"__node:={rec_name}"])
+    if args.attach:
+        return [recorder]
+    hw = (["driver_node", *ros, "-p", f"port:={args.port}"] if args.rig
+          else ["simulator_node", *ros, "-p", "design.friction_coefficient:=0.0",
+                "-p", f"seed:={args.seed}"])
+    return [("hardware", hw),
+            ("controller", ["tension_controller", *ros]),
+            ("model", ["model_node", *ros, "-p", "design.friction_coefficient:=0.0"]),
+            ("softening", ["softening_node", *ros, "-p", "design.friction_coefficient:=0.0",
+                           "-p", f"ramp_rate_n_per_s:={args.ramp_rate}"]),
+            recorder]
+
+
+def _start(procs, log_dir: Path):
+    """Start each process in its own session (a terminal's Ctrl-C reaches only this script,
+    which stops them in order); the logs go to ``log_dir``."""
+    running = []
+    try:
+        for name, cmd in procs:
+            exe = bringup.find_executable(cmd[0])
+            if exe is None:
+                raise ExperimentAbortError(f"cannot find the executable {cmd[0]}")
+            log = open(log_dir / f"{name}.log", "w")  # closed in bringup._stop
+            running.append((name, subprocess.Popen([str(exe), *cmd[1:]], stdout=log,
+                                                   stderr=subprocess.STDOUT,
+                                                   start_new_session=True), log))
+    except BaseException:
+        bringup._stop(running)
+        raise
+    return running
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+# ---------------------------------------------------------------------------- the script's node
+class _Session:
+    """The script's node: publishers, subscriptions, service clients, and waiting with spin."""
+
+    def __init__(self, args):
+        self.args = args
+        self.node = rclpy.create_node("stiffness_experiment", namespace=NS)
+        self.ex = rclpy.executors.SingleThreadedExecutor()
+        self.ex.add_node(self.node)
+        self.live = _Live()
+        reliable = QoSProfile(depth=50)
+        n = self.node
+        self.pub_force = n.create_publisher(WrenchStamped, f"{NS}/tip_force", QoSProfile(depth=10))
+        n.create_subscription(JointState, f"{NS}/tendon_tensions", self._on_tensions,
+                              qos_profile_sensor_data)
+        n.create_subscription(JointState, f"{NS}/tension_setpoints", self._on_setpoints,
+                              reliable)
+        n.create_subscription(PoseStamped, f"{NS}/measured_tip", self._on_tip, reliable)
+        n.create_subscription(SofteningState, f"{NS}/softening/state",
+                              lambda m: setattr(self.live, "state", m), reliable)
+        n.create_subscription(Float64MultiArray, f"{NS}/tension_controller/state",
+                              lambda m: setattr(self.live, "controller_mode", m.data[1]),
+                              reliable)
+        self.enable = n.create_client(SetBool, f"{NS}/tension_controller/enable")
+        self.estop = n.create_client(Trigger, f"{NS}/tension_controller/emergency_stop")
+        self.command = n.create_client(SetSofteningCommand, f"{NS}/softening/set_command")
+        self.softening_params = n.create_client(GetParameters,
+                                                f"{NS}/softening/get_parameters")
+        self.force = (0.0, 0.0)
+
+    def _on_tensions(self, m: JointState) -> None:
+        if len(m.effort) >= 2:
+            self.live.measured.append((time.monotonic(), float(m.effort[0]),
+                                       float(m.effort[1])))
+
+    def _on_setpoints(self, m: JointState) -> None:
+        names = list(m.name)
+        if "tendon_1" in names and "tendon_2" in names:
+            e = [m.effort[names.index("tendon_1")], m.effort[names.index("tendon_2")]]
+        else:
+            e = list(m.effort[:2])
+        self.live.setpoint = (float(e[0]), float(e[1]))
+
+    def _on_tip(self, m: PoseStamped) -> None:
+        self.live.tip = (m.pose.position.x, m.pose.position.y)
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.ex.spin_once(timeout_sec=min(0.02, max(0.0, end - time.monotonic())))
+
+    def call(self, client, request, timeout: float = 30.0):
+        return bringup._call(self.node, self.ex, client, request, timeout=timeout)
+
+    def publish_force(self, force: tuple[float, float]) -> None:
+        msg = WrenchStamped()
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        msg.header.frame_id = FRAME_ID
+        msg.wrench.force.x, msg.wrench.force.y = float(force[0]), float(force[1])
+        self.pub_force.publish(msg)
+        self.force = (float(force[0]), float(force[1]))
+
+    def tracking(self, target, window_s: float = TRACK_WINDOW_S) -> bool:
+        m = list(self.live.measured)
+        if not m:
+            return False
+        return tracking_settled([s[0] for s in m], [s[1:] for s in m], target,
+                                time.monotonic(), window_s, self.args.track_tol)
+
+    def recorder_ready(self, recorder: str, topics, timeout_s: float) -> list[str]:
+        """Wait until the recorder subscribes to every topic; the topics it has not."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            missing = [t for t in topics
+                       if not any(i.node_name == recorder
+                                  for i in self.node.get_subscriptions_info_by_topic(t))]
+            if not missing or time.monotonic() > deadline:
+                return missing
+            self.spin_for(0.1)
+
+    def design(self) -> tuple[RobotDesign, float, str]:
+        """The softening node's design, stability margin and friction sign (what it plans
+        with), read through its parameter service."""
+        names = [f"design.{f}" for f in DESIGN_FIELDS] + ["critical_margin",
+                                                           "allow_beyond_critical", "friction"]
+        res = self.call(self.softening_params, GetParameters.Request(names=names), 15.0)
+        if res is None or len(res.values) != len(names):
+            raise ExperimentAbortError(f"the softening node ({NS}/softening) did not answer "
+                                  "get_parameters: is it running?")
+        values = dict(zip(names, (parameter_value_to_python(v) for v in res.values),
+                          strict=True))
+        design = RobotDesign(**{f: values[f"design.{f}"] for f in DESIGN_FIELDS})
+        margin = 1.5 if values["allow_beyond_critical"] else float(values["critical_margin"])
+        return design, margin, str(values["friction"])
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.node.destroy_node()
+
+
+# ---------------------------------------------------------------------------- the steps
+class _Runner:
+    def __init__(self, session: _Session, plan: ExperimentPlan, args):
+        self.s = session
+        self.plan = plan
+        self.args = args
+        self.t0 = time.monotonic()
+
+    def log(self, text: str) -> None:
+        _say(f"[{time.monotonic() - self.t0:7.1f} s] {text}")
+
+    def prompt(self, text: str) -> None:
+        """On the rig: ask the operator and wait for Enter, spinning meanwhile."""
+        print(f"{PROG}: >>> {text}, then press Enter", flush=True)
+        while True:
+            ready, _, _ = select.select([sys.stdin], [], [], 0.05)
+            self.s.ex.spin_once(timeout_sec=0.0)
+            if ready:
+                if not sys.stdin.readline():
+                    raise ExperimentAbortError("stdin closed while waiting for the operator")
+                return
+
+    def configure(self, theta_d: float, total: float, what: str) -> tuple[float, float]:
+        req = SetSofteningCommand.Request(command=SofteningCommand(
+            tip_angle=float(theta_d), mode=SofteningCommand.MODE_TOTAL_TENSION,
+            total_tension=float(total), stiffness_direction=math.pi / 2))
+        res = self.s.call(self.s.command, req)
+        if res is None:
+            raise ExperimentAbortError(f"{what}: the softening node did not answer set_command")
+        if not res.success:
+            raise ExperimentAbortError(f"{what}: command rejected by the softening node: "
+                                  f"{res.message}")
+        target = (res.tension_1, res.tension_2)
+        t_cmd = time.monotonic()
+        while True:
+            self.s.spin_for(0.05)
+            mode = self.s.live.controller_mode
+            if mode is not None and mode != bringup.MODE_RUNNING:
+                raise ExperimentAbortError(f"{what}: the tension controller left RUNNING (mode "
+                                      f"{mode:g})")
+            sp = self.s.live.setpoint
+            arrived = sp is not None and max(abs(a - b) for a, b in
+                                             zip(sp, target, strict=True)) < 1e-6
+            if arrived and self.s.tracking(target):
+                break
+            if time.monotonic() - t_cmd > self.args.timeout:
+                raise ExperimentAbortError(f"{what}: not settled within {self.args.timeout:g} s "
+                                      f"(setpoints {sp}, target {target})")
+        self.log(f"{what}: T1 = {target[0]:.3f} N, T2 = {target[1]:.3f} N settled after "
+                 f"{time.monotonic() - t_cmd:.1f} s")
+        return target
+
+    def hold(self, target) -> None:
+        """Hold a load: settle + window + margin, longer (up to --timeout) while the measured
+        tensions have not recovered from the load change over the window."""
+        t_start = time.monotonic()
+        self.s.spin_for(self.plan.hold_s + HOLD_MARGIN_S)
+        while not self.s.tracking(target, self.plan.window_s):
+            if time.monotonic() - t_start > self.args.timeout:
+                self.log(f"warning: tensions off their setpoints {target} after "
+                         f"{self.args.timeout:g} s under load; going on")
+                return
+            self.s.spin_for(0.1)
+
+    def run(self) -> None:
+        rig = self.args.rig
+        target = None
+        for step in experiment_steps(self.plan):
+            if isinstance(step, Configure):
+                target = self.configure(step.theta_d, step.total_tension_n,
+                                        f"T_t = {step.total_tension_n:.3f} N, trial "
+                                        f"{step.trial}/{self.plan.trials}")
+            elif isinstance(step, Unload):
+                if not step.reference and rig:
+                    self.prompt("take the weight off")
+                self.s.publish_force((0.0, 0.0))
+                if step.reference:
+                    self.hold(target)
+                    tip = self.s.live.tip
+                    self.log("unloaded reference" + (f": tip ({tip[0] * 1e3:.2f}, "
+                                                     f"{tip[1] * 1e3:.2f}) mm" if tip else ""))
+            elif isinstance(step, Load):
+                if rig:
+                    self.prompt(f"hang {step.mass_g:g} g")
+                self.s.publish_force(step.force_n)
+                self.hold(target)
+                tip = self.s.live.tip
+                self.log(f"{step.mass_g:g} g ({math.hypot(*step.force_n):.4f} N)"
+                         + (f": tip ({tip[0] * 1e3:.2f}, {tip[1] * 1e3:.2f}) mm" if tip
+                            else ""))
+            elif isinstance(step, Straight):
+                self.configure(0.0, step.total_tension_n, "straight")
+                self.s.spin_for(step.hold_s)
+
+
+# ---------------------------------------------------------------------------- main
+def _report(args) -> int:
+    from .analyze_cli import _jsonable, stiffness_table
+    from .experiment_analysis import ExperimentError, analyse_stiffness, read_experiment
+    from .recording import RecordingError
+
+    try:
+        data = read_experiment(args.bag)
+        result = analyse_stiffness(data, design=args.design,
+                                   window_s=args.window, settle_s=args.settle)
+    except (ExperimentError, RecordingError, ValueError) as exc:
+        _say(f"analysis of {args.bag} failed: {exc}", file=sys.stderr)
+        return 1
+    print("\n".join(["", "stiffness along the force (K = 1 / slope of displacement vs force; "
+                     "K_pred: nonlinear model, same loads, tensions held; K_lin: linearised)",
+                     *stiffness_table(result)]), flush=True)
+    if args.plot:
+        from .experiment_plots import plot_stiffness
+
+        plot_stiffness(result, args.plot, title=f"theta_d = {args.theta:.4f} rad")
+        _say(f"wrote {args.plot}")
+    if args.json:
+        text = json.dumps(_jsonable({"settings": _settings(args), **result.as_dict()}))
+        if args.json == "-":
+            print(text)
+        else:
+            Path(args.json).write_text(text + "\n", encoding="utf-8")
+            _say(f"wrote {args.json}")
+    return 0
+
+
+def _settings(args) -> dict:
+    return {"theta_d": args.theta, "tensions": list(args.tensions), "totals_n": args.totals,
+            "weights_g": list(args.weights), "direction_rad": args.direction,
+            "trials": args.trials, "settle_s": args.settle, "window_s": args.window,
+            "rig": args.rig, "attach": args.attach, "bag": str(args.bag)}
+
+
+def run(args) -> int:
+    log_dir = Path(args.logs)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    args.bag.parent.mkdir(parents=True, exist_ok=True)
+    old_term = signal.signal(signal.SIGTERM, _interrupt)
+    running, session, interrupted, code = [], None, False, 1
+    released = False
+    try:
+        # the context stays valid on Ctrl-C (rclpy's handler would shut it down first), so
+        # the tip force and the emergency stop still reach the graph
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        running = _start(_processes(args), log_dir)
+        session = _Session(args)
+        where = "rig (driver)" if args.rig else "simulator"
+        _say(f"{'attached to the running graph' if args.attach else where + ' graph started'}"
+             f"; bag {args.bag}; logs in {log_dir}")
+        if not session.enable.wait_for_service(timeout_sec=60.0):
+            raise ExperimentAbortError("the tension controller did not come up "
+                                  f"({NS}/tension_controller/enable)")
+        if args.attach:
+            ok = _attached_controller_running(session)
+        else:
+            ok = bringup._controller_running(session.node, session.ex, session.enable,
+                                             session.live)
+        if not ok and args.attach:
+            raise ExperimentAbortError("the tension controller is not RUNNING (mode "
+                                  f"{session.live.controller_mode}): enable it "
+                                  f"({NS}/tension_controller/enable) and run again")
+        if not ok:
+            raise ExperimentAbortError("the tension controller did not finish its start-up (mode "
+                                  f"{session.live.controller_mode}); see "
+                                  f"{log_dir / 'controller.log'}")
+        design, margin, friction = session.design()
+        curve = feasible_curve(design, args.theta, margin, friction)
+        try:
+            args.totals = resolve_totals(args.tensions, curve, args.min_margin)
+        except ValueError as exc:
+            raise ExperimentAbortError(str(exc)) from None
+        plan = ExperimentPlan(theta_d=args.theta, totals_n=tuple(args.totals),
+                              weights_g=tuple(args.weights), direction_rad=args.direction,
+                              trials=args.trials, settle_s=args.settle, window_s=args.window,
+                              straight_total_n=args.straight_tension,
+                              straight_hold_s=args.straight_hold)
+        rec = "stiffness_recorder" if args.attach else "recorder"
+        missing = session.recorder_ready(rec, [f"{NS}/{t}" for t in (
+            "tip_force", "measured_tip", "tension_setpoints")], timeout_s=30.0)
+        if missing:
+            raise ExperimentAbortError(f"the recorder does not record {', '.join(missing)}; see "
+                                  f"{log_dir / 'recorder.log'}")
+        _say(f"theta_d = {args.theta:.4f} rad; total tensions "
+             + ", ".join(f"{t:.3f}" for t in args.totals)
+             + f" N (minimum feasible {curve.t_min:.3f} N, limit {curve.t_max:.3f} N); "
+             f"weights {', '.join(f'{w:g}' for w in sorted(args.weights))} g along "
+             f"{args.direction:.4f} rad; {args.trials} trial(s); hold {args.settle:g} + "
+             f"{args.window:g} s")
+        _Runner(session, plan, args).run()
+        code = 0
+    except KeyboardInterrupt:
+        interrupted = True
+        _say("interrupted: releasing the tip force and the motors, closing the bag",
+             file=sys.stderr)
+    except ExperimentAbortError as exc:
+        _say(f"error: {exc}", file=sys.stderr)
+    finally:
+        if session is not None:
+            try:
+                if session.force != (0.0, 0.0) or interrupted:
+                    session.publish_force((0.0, 0.0))  # the tip force released
+                    if args.rig and session.force != (0.0, 0.0):
+                        _say("take the weight off the tip", file=sys.stderr)
+                if not args.attach or interrupted or code != 0:
+                    res = session.call(session.estop, Trigger.Request(), timeout=5.0)
+                    released = res is not None and res.success
+                    _say("motors released (emergency stop)" if released else
+                         "the emergency stop was not answered", file=sys.stderr)
+                session.spin_for(0.3)  # the last messages reach the recorder
+            except KeyboardInterrupt:
+                pass
+            session.close()
+        rclpy.try_shutdown()
+        bringup._stop(running)  # the recorder closes the bag
+        signal.signal(signal.SIGTERM, old_term)
+    if interrupted:
+        _say(f"bag {args.bag} closed (analyse it: tdcr_analyze stiffness {args.bag})",
+             file=sys.stderr)
+        return 130
+    if code != 0:
+        return code
+    return _report(args)
+
+
+def _attached_controller_running(session: _Session, timeout_s: float = 5.0) -> bool:
+    """Attached to a graph: the controller must already be RUNNING (its state topic)."""
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        session.spin_for(0.05)
+        if session.live.controller_mode == bringup.MODE_RUNNING:
+            return True
+    return False
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    v = _finite(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return v
+
+
+def _positive(text: str) -> float:
+    v = _finite(text)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return v
+
+
+def _trials(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="experiment", required=True)
+    s = sub.add_parser("stiffness", help="tip stiffness vs total tension (Sec. V.C, Fig. 18)",
+                       description="The stiffness experiment of Sec. V.C: weights at the tip "
+                                   "at several total tensions, K from displacement vs force.")
+    g = s.add_argument_group("where")
+    g.add_argument("--rig", action="store_true",
+                   help="the real rig (driver): the operator hangs the weights when prompted")
+    g.add_argument("--port", default="/dev/ttyACM0", help="serial port of the Arduino (--rig)")
+    g.add_argument("--attach", action="store_true",
+                   help="use the graph already running (start only a recorder)")
+    g.add_argument("--seed", type=int, default=0, help="simulator sensor-noise seed")
+    e = s.add_argument_group("experiment")
+    e.add_argument("--theta", type=_finite, default=DEFAULT_THETA_D,
+                   help="tip angle theta_d (rad, default -pi/4)")
+    e.add_argument("--tensions", nargs="+", default=list(DEFAULT_TOTALS), metavar="T",
+                   help="total tensions (N): numbers, 'min' (the minimum feasible at theta_d "
+                        "+ --min-margin) or 'min+X' (default: min 13 17)")
+    e.add_argument("--min-margin", type=_nonneg, default=MIN_MARGIN_N,
+                   help=f"added to the minimum feasible total tension (N, default "
+                        f"{MIN_MARGIN_N})")
+    e.add_argument("--weights", type=_positive, nargs="+", default=list(PAPER_WEIGHTS_G),
+                   metavar="G", help="masses hung at the tip (g, default 2 5 7 10 12 15)")
+    e.add_argument("--direction", type=_finite, default=DEFAULT_DIRECTION_RAD,
+                   help="direction of the weights' pull in tdcr_base (rad, default -pi/2 = "
+                        "-y0)")
+    e.add_argument("--trials", type=_trials, default=3,
+                   help="repetitions per total tension (default 3)")
+    e.add_argument("--settle", type=_nonneg, default=2.0,
+                   help="settling time after each load change (s, default 2)")
+    e.add_argument("--window", type=_positive, default=2.0,
+                   help="measurement window averaged per load (s, default 2)")
+    e.add_argument("--straight-tension", type=_nonneg, default=STRAIGHT_TOTAL_N,
+                   help=f"total tension of the straight robot between repetitions (N, "
+                        f"default {STRAIGHT_TOTAL_N})")
+    e.add_argument("--straight-hold", type=_nonneg, default=1.0,
+                   help="time held straight between repetitions (s, default 1)")
+    e.add_argument("--ramp-rate", type=_positive, default=5.0,
+                   help="softening node's setpoint ramp rate when the script starts the "
+                        "graph (N/s per tendon, default 5)")
+    e.add_argument("--track-tol", type=_positive, default=TRACK_TOL_N,
+                   help="a configuration or a load has settled when the mean measured "
+                        f"tensions are this close to the setpoints (N, default {TRACK_TOL_N})")
+    e.add_argument("--timeout", type=_positive, default=40.0,
+                   help="time allowed for a configuration to settle (s, default 40)")
+    o = s.add_argument_group("output")
+    o.add_argument("--bag", default=None,
+                   help="bag folder to create (default runs/stiffness_<time>)")
+    o.add_argument("--logs", default=None, help="folder for the nodes' logs")
+    o.add_argument("--design", choices=sorted(PRESETS),
+                   help="design preset for the model comparison (default: the bag's "
+                        "parameter snapshot)")
+    o.add_argument("--plot", metavar="PNG", help="write the Fig. 18-like figure")
+    o.add_argument("--json", metavar="PATH",
+                   help="write the settings and the analysis as JSON ('-': stdout)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    args.bag = Path(args.bag or Path("runs") / f"stiffness_{stamp}")
+    if args.bag.exists():
+        print(f"{PROG}: error: the bag folder {args.bag} exists already", file=sys.stderr)
+        return 2
+    args.logs = args.logs or str(Path(os.environ.get("TMPDIR", "/tmp"))
+                                 / f"tdcr_experiment_{stamp}")
+    args.totals = []
+    return run(args)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
