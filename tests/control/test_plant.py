@@ -126,3 +126,47 @@ def test_bad_parameters_name_the_field(kwargs, needle):
             RigParams(motor=MotorParams(gear_ratio=math.nan))
         else:
             RigParams(**kwargs)
+
+
+def _path_shortening(design, t1, t2, tip):
+    """Independent reference: the tendon paths' shortening (m) from one forward solve."""
+    r = forward_statics(design, t1, t2, tip)
+    assert r.converged
+    return design.length_m - np.array(tendon_path_lengths(design, r.x))
+
+
+@pytest.mark.parametrize("tensions", [(8.925, 0.159), (10.364, 6.636)])
+def test_tip_force_offset_is_linearised_and_its_loop_is_stable(tensions):
+    """Under a 15 g weight the offset's tension gradient J is the full statics' (finite
+    differences here), and the loop through the offset refreshes, -(I/k + C + J)^-1 J, has its
+    eigenvalues in (-1, 1) (stable with the first-order filter): without J (explicit offset)
+    they reach about -65, and the tensions diverged under tension control (issue 8)."""
+    from tdcr_driver.plant import TendonPaths
+
+    design = DESIGN.with_overrides(friction_coefficient=0.0)
+    tip = weight_force(0.015)
+    paths = TendonPaths(design)
+    t = np.array(tensions)
+    assert paths.refresh(*t, tip)
+    h = 1e-3
+    o0 = _path_shortening(design, *t, tip) - _path_shortening(design, *t, weight_force(0.0))
+    assert paths._offset_target == pytest.approx(o0, abs=1e-9)
+    ref = np.zeros((2, 2))
+    for j in range(2):
+        tj = t.copy()
+        tj[j] += h
+        ref[:, j] = (_path_shortening(design, *tj, tip)
+                     - _path_shortening(design, *tj, weight_force(0.0)) - o0) / h
+    np.testing.assert_allclose(paths.offset_gradient, ref, rtol=0.05, atol=1e-7)
+    paths.offset = paths._offset_target.copy()  # the filter settled
+    s0, grad = paths.shortening(t)
+    step = np.array([0.1, -0.1])
+    s1, _ = paths.shortening(t + step)
+    np.testing.assert_allclose(grad, paths.gradient + paths.offset_gradient)
+    np.testing.assert_allclose(s1 - s0, grad @ step, rtol=1e-12, atol=1e-15)
+    k = RigParams().tendon_stiffness_n_per_m
+    loop = -np.linalg.solve(np.eye(2) / k + grad, paths.offset_gradient)
+    eig = np.linalg.eigvals(loop).real
+    assert np.all(np.abs(eig) < 1.0), eig
+    explicit = -np.linalg.solve(np.eye(2) / k + paths.gradient, paths.offset_gradient)
+    assert np.linalg.eigvals(explicit).real.min() < -5.0  # what the old plant iterated

@@ -194,9 +194,10 @@ class TendonPaths:
     gain ``-(I/k_s + C)^-1 J`` (eigenvalues -2 to -65 for 5-15 g on the paper's robot at
     theta_d = -pi/4, T_t = 9-17 N): the tensions oscillated and diverged under a hung weight.
     With ``J`` in the gradient the tensions are solved implicitly with the loaded compliance
-    ``C + J`` and the remaining loop (the filter's lag) has a gain in (-1, 0). The large-deflection
-    softening of the paths (and everything beyond T_BP) is not in the tension dynamics; the
-    published configuration is always the full statics (friction, tip force) at T*.
+    ``C + J`` and the remaining loop (the filter's lag) has its eigenvalues in (-1, 1) (-0.99
+    to 0.75 for 15 g at 9 and 17 N): stable. The large-deflection softening of the paths (and
+    everything beyond T_BP) is not in the tension dynamics; the published configuration is
+    always the full statics (friction, tip force) at T*.
     """
 
     def __init__(self, design: RobotDesign, friction_sign: str = "pulling",
