@@ -76,6 +76,7 @@ from .stiffness_protocol import (
     experiment_steps,
     feasible_curve,
     resolve_totals,
+    tip_drift_m,
     tracking_settled,
 )
 
@@ -85,10 +86,23 @@ FRAME_ID = "tdcr_base"
 #: Extra time a load is held beyond settle + window (s), so receive-time jitter at the
 #: recorder never makes a segment shorter than the analysis needs.
 HOLD_MARGIN_S = 0.2
-#: The measured tensions track the setpoints when their means over ``TRACK_WINDOW_S`` are
-#: within ``TRACK_TOL_N`` of them (tdcr_rig uses the same tolerance).
+#: A configuration has settled when the measured tensions' means over ``TRACK_WINDOW_S`` are
+#: within ``TRACK_TOL_N`` of the setpoints (tdcr_rig uses the same tolerance).
 TRACK_TOL_N = 0.03
 TRACK_WINDOW_S = 0.5
+#: A load has settled when, over the measurement window, they are within ``HOLD_TOL_N``: the
+#: tip moves 40-70 mm per N of differential tension at theta_d = -pi/4 (9-17 N), so 0.03 N
+#: left 1-2 mm of the tensions' recovery from the load in the 15 g displacements (-4 % in K at
+#: 17 N); 0.01 N leaves < 0.7 mm. The mean of 100 readings (1 s at 100 Hz, 0.05 N noise) is
+#: known to ~0.005 N.
+HOLD_TOL_N = 0.01
+#: ... and the tip has stopped: the means of the window's halves differ by less than this (m).
+#: Near the stability limit (17 N) the tensions' recovery oscillates slowly: their mean over
+#: the window can match the setpoints while the tip still moves 3-5 mm within it. The tip's
+#: noise on the simulator (~0.3 mm per sample, 10 per half) allows 0.3 mm.
+DRIFT_TOL_M = 3e-4
+#: Tip positions kept (20 Hz: 10 s).
+TIP_HISTORY = 200
 #: Readings kept for the tracking check (100 Hz tensions: 10 s).
 MEASURED_HISTORY = 1000
 DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
@@ -106,6 +120,7 @@ class _Live:
     setpoint: tuple[float, float] | None = None
     measured: deque = field(default_factory=lambda: deque(maxlen=MEASURED_HISTORY))
     tip: tuple[float, float] | None = None
+    tips: deque = field(default_factory=lambda: deque(maxlen=TIP_HISTORY))
     state: SofteningState | None = None
     controller_mode: float | None = None
 
@@ -204,6 +219,7 @@ class _Session:
 
     def _on_tip(self, m: PoseStamped) -> None:
         self.live.tip = (m.pose.position.x, m.pose.position.y)
+        self.live.tips.append((time.monotonic(), *self.live.tip))
 
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -221,12 +237,20 @@ class _Session:
         self.pub_force.publish(msg)
         self.force = (float(force[0]), float(force[1]))
 
-    def tracking(self, target, window_s: float = TRACK_WINDOW_S) -> bool:
+    def tracking(self, target, window_s: float = TRACK_WINDOW_S, tol_n: float | None = None,
+                 ) -> bool:
         m = list(self.live.measured)
         if not m:
             return False
         return tracking_settled([s[0] for s in m], [s[1:] for s in m], target,
-                                time.monotonic(), window_s, self.args.track_tol)
+                                time.monotonic(), window_s,
+                                self.args.track_tol if tol_n is None else tol_n)
+
+    def tip_drift(self, window_s: float) -> float:
+        p = list(self.live.tips)
+        if not p:
+            return math.nan
+        return tip_drift_m([s[0] for s in p], [s[1:] for s in p], time.monotonic(), window_s)
 
     def recorder_ready(self, recorder: str, topics, timeout_s: float) -> list[str]:
         """Wait until the recorder subscribes to every topic; the topics it has not."""
@@ -281,6 +305,12 @@ class _Runner:
                     raise ExperimentAbortError("stdin closed while waiting for the operator")
                 return
 
+    def _check_controller(self, what: str) -> None:
+        mode = self.s.live.controller_mode
+        if mode is not None and mode != bringup.MODE_RUNNING:
+            raise ExperimentAbortError(f"{what}: the tension controller left RUNNING (mode "
+                                       f"{mode:g}); see its log")
+
     def configure(self, theta_d: float, total: float, what: str) -> tuple[float, float]:
         req = SetSofteningCommand.Request(command=SofteningCommand(
             tip_angle=float(theta_d), mode=SofteningCommand.MODE_TOTAL_TENSION,
@@ -295,10 +325,7 @@ class _Runner:
         t_cmd = time.monotonic()
         while True:
             self.s.spin_for(0.05)
-            mode = self.s.live.controller_mode
-            if mode is not None and mode != bringup.MODE_RUNNING:
-                raise ExperimentAbortError(f"{what}: the tension controller left RUNNING (mode "
-                                      f"{mode:g})")
+            self._check_controller(what)
             sp = self.s.live.setpoint
             arrived = sp is not None and max(abs(a - b) for a, b in
                                              zip(sp, target, strict=True)) < 1e-6
@@ -311,17 +338,28 @@ class _Runner:
                  f"{time.monotonic() - t_cmd:.1f} s")
         return target
 
-    def hold(self, target) -> None:
+    def hold(self, target) -> float:
         """Hold a load: settle + window + margin, longer (up to --timeout) while the measured
-        tensions have not recovered from the load change over the window."""
+        tensions have not recovered from the load change over the window or the tip still
+        moves; the time held (s)."""
         t_start = time.monotonic()
         self.s.spin_for(self.plan.hold_s + HOLD_MARGIN_S)
-        while not self.s.tracking(target, self.plan.window_s):
+        while True:
+            self._check_controller("under load")
+            drift = self.s.tip_drift(self.plan.window_s)
+            if (self.s.tracking(target, self.plan.window_s, self.args.hold_tol)
+                    and drift < self.args.drift_tol * 1e-3):
+                break
             if time.monotonic() - t_start > self.args.timeout:
                 self.log(f"warning: tensions off their setpoints {target} after "
                          f"{self.args.timeout:g} s under load; going on")
-                return
+                break
             self.s.spin_for(0.1)
+        return time.monotonic() - t_start
+
+    def _tip(self) -> str:
+        tip = self.s.live.tip
+        return f"; tip ({tip[0] * 1e3:.2f}, {tip[1] * 1e3:.2f}) mm" if tip else ""
 
     def run(self) -> None:
         rig = self.args.rig
@@ -336,19 +374,15 @@ class _Runner:
                     self.prompt("take the weight off")
                 self.s.publish_force((0.0, 0.0))
                 if step.reference:
-                    self.hold(target)
-                    tip = self.s.live.tip
-                    self.log("unloaded reference" + (f": tip ({tip[0] * 1e3:.2f}, "
-                                                     f"{tip[1] * 1e3:.2f}) mm" if tip else ""))
+                    held = self.hold(target)
+                    self.log(f"unloaded reference, held {held:.1f} s{self._tip()}")
             elif isinstance(step, Load):
                 if rig:
                     self.prompt(f"hang {step.mass_g:g} g")
                 self.s.publish_force(step.force_n)
-                self.hold(target)
-                tip = self.s.live.tip
-                self.log(f"{step.mass_g:g} g ({math.hypot(*step.force_n):.4f} N)"
-                         + (f": tip ({tip[0] * 1e3:.2f}, {tip[1] * 1e3:.2f}) mm" if tip
-                            else ""))
+                held = self.hold(target)
+                self.log(f"{step.mass_g:g} g ({math.hypot(*step.force_n):.4f} N), held "
+                         f"{held:.1f} s{self._tip()}")
             elif isinstance(step, Straight):
                 self.configure(0.0, step.total_tension_n, "straight")
                 self.s.spin_for(step.hold_s)
@@ -571,6 +605,12 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--track-tol", type=_positive, default=TRACK_TOL_N,
                    help="a configuration or a load has settled when the mean measured "
                         f"tensions are this close to the setpoints (N, default {TRACK_TOL_N})")
+    e.add_argument("--hold-tol", type=_positive, default=HOLD_TOL_N,
+                   help="a load is held beyond settle + window until the mean measured "
+                        f"tensions over the window are this close (N, default {HOLD_TOL_N})")
+    e.add_argument("--drift-tol", type=_positive, default=DRIFT_TOL_M * 1e3,
+                   help="... and until the tip moves less than this within the window (mm, "
+                        f"default {DRIFT_TOL_M * 1e3:g})")
     e.add_argument("--timeout", type=_positive, default=40.0,
                    help="time allowed for a configuration to settle (s, default 40)")
     o = s.add_argument_group("output")

@@ -33,7 +33,7 @@ from .planner import MARGIN, StiffnessCurve, stiffness_curve
 
 __all__ = ["DEFAULT_DIRECTION_RAD", "DEFAULT_THETA_D", "DEFAULT_TOTALS", "MIN_MARGIN_N",
            "Configure", "ExperimentPlan", "Load", "Straight", "Unload", "experiment_steps",
-           "parse_total", "resolve_totals", "tracking_settled"]
+           "parse_total", "resolve_totals", "tip_drift_m", "tracking_settled"]
 
 LOG = logging.getLogger(__name__)
 
@@ -230,3 +230,18 @@ def tracking_settled(times_s, measured_n, target_n, now_s: float, window_s: floa
         return False
     err = m[sel].mean(axis=0) - np.asarray(target_n, dtype=float)
     return bool(np.all(np.abs(err) < tol_n))
+
+
+def tip_drift_m(times_s, tips_m, now_s: float, window_s: float, min_samples: int = 6) -> float:
+    """How far the tip moved within the last ``window_s``: the distance (m) between the mean
+    positions of the window's second and first halves; nan with fewer than ``min_samples``."""
+    t = np.asarray(times_s, dtype=float)
+    p = np.asarray(tips_m, dtype=float).reshape(-1, 2)
+    sel = t >= now_s - window_s
+    if int(np.count_nonzero(sel)) < min_samples:
+        return math.nan
+    t, p = t[sel], p[sel]
+    late = t >= now_s - 0.5 * window_s
+    if not late.any() or late.all():
+        return math.nan
+    return float(np.linalg.norm(p[late].mean(axis=0) - p[~late].mean(axis=0)))
