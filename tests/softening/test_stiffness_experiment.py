@@ -126,6 +126,10 @@ def _nonlinear_k(t1: float, t2: float, forces_n, counts) -> float:
     return 1.0 / slope
 
 
+# ~4 min here (3 tensions x 2 trials x 7 holds of 2.2-8 s: the simulated tensions take 1-3 s,
+# longer near the stability limit, to recover from a hung weight), above test.sh's 300 s
+# default when the machine is loaded
+@pytest.mark.timeout(600)
 def test_simulated_experiment_matches_the_nonlinear_model(tmp_path):
     out_json = tmp_path / "result.json"
     bag = tmp_path / "bag"
@@ -174,3 +178,43 @@ def test_simulated_experiment_matches_the_nonlinear_model(tmp_path):
     assert g.prediction.linearised_n_per_m == pytest.approx(1.0 / lin.compliance[1, 1],
                                                             rel=1e-9)
     assert lin.kyy == pytest.approx(1.0 / lin.compliance[1, 1], rel=1e-9)
+
+
+def test_ctrl_c_releases_the_tip_force_and_the_motors_and_closes_the_bag(tmp_path):
+    import signal
+    import time
+
+    bag = tmp_path / "bag"
+    p = subprocess.Popen([str(BIN / "tdcr_experiment"), "stiffness", "--trials", "1",
+                          "--settle", "1", "--window", "1", "--bag", str(bag),
+                          "--logs", str(tmp_path / "logs")], stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    lines = []
+    try:
+        deadline = time.monotonic() + 180
+        for line in p.stdout:  # until the first weight hangs
+            lines.append(line)
+            if " g (" in line or time.monotonic() > deadline:
+                break
+        assert any(" g (" in ln for ln in lines), "".join(lines)
+        p.send_signal(signal.SIGINT)
+        rest, _ = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    out = "".join(lines) + rest
+    assert p.returncode == 130, out
+    assert "motors released (emergency stop)" in out
+    data = read_experiment(bag)  # closed: readable
+    assert data.force_n.shape[0] >= 3  # the reference, a weight, the release
+    assert np.allclose(data.force_n[-1], 0.0)  # the tip force was released last
+    assert np.any(np.linalg.norm(data.force_n, axis=1) > 0.0)
+
+
+def test_infeasible_tension_is_refused_with_the_feasible_range(tmp_path):
+    p = subprocess.run([str(BIN / "tdcr_experiment"), "stiffness", "--tensions", "min", "25",
+                        "--bag", str(tmp_path / "bag"), "--logs", str(tmp_path / "logs")],
+                       capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert "outside the feasible range" in p.stderr and "25" in p.stderr
+    assert "motors released" in p.stderr

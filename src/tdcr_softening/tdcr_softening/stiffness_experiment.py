@@ -98,9 +98,10 @@ TRACK_WINDOW_S = 0.5
 HOLD_TOL_N = 0.01
 #: ... and the tip has stopped: the means of the window's halves differ by less than this (m).
 #: Near the stability limit (17 N) the tensions' recovery oscillates slowly: their mean over
-#: the window can match the setpoints while the tip still moves 3-5 mm within it. The tip's
-#: noise on the simulator (~0.3 mm per sample, 10 per half) allows 0.3 mm.
-DRIFT_TOL_M = 3e-4
+#: the window can match the setpoints while the tip still moves 3-5 mm within it. The tip
+#: wanders with the tensions' noise (0.3-1.4 mm standard deviation over a 1 s window at 17 N
+#: on the simulator): 0.3 mm held loads there for up to 17 s, 0.5 mm is above that noise.
+DRIFT_TOL_M = 5e-4
 #: Tip positions kept (20 Hz: 10 s).
 TIP_HISTORY = 200
 #: Readings kept for the tracking check (100 Hz tensions: 10 s).
