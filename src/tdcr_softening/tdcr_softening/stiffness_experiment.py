@@ -144,10 +144,13 @@ def _processes(args) -> list[tuple[str, list[str]]]:
     hw = (["driver_node", *ros, "-p", f"port:={args.port}"] if args.rig
           else ["simulator_node", *ros, "-p", "design.friction_coefficient:=0.0",
                 "-p", f"seed:={args.seed}"])
+    # the one stability limit of tdcr_rig: the same file for the controller and the softening
+    limit = ["--params-file", str(bringup.config_file("stability_limit.yaml"))]
     return [("hardware", hw),
-            ("controller", ["tension_controller", *ros]),
+            ("controller", ["tension_controller", *ros, *limit]),
             ("model", ["model_node", *ros, "-p", "design.friction_coefficient:=0.0"]),
-            ("softening", ["softening_node", *ros, "-p", "design.friction_coefficient:=0.0",
+            ("softening", ["softening_node", *ros, *limit,
+                           "-p", "design.friction_coefficient:=0.0",
                            "-p", f"ramp_rate_n_per_s:={args.ramp_rate}"]),
             recorder]
 
