@@ -57,6 +57,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.stability import euler_critical_tension
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState
 from tdcr_msgs_py.srv import SetSofteningCommand
 
@@ -269,8 +270,9 @@ class _Session:
 
     def design(self) -> tuple[RobotDesign, float, str]:
         """The softening node's design, stability margin and friction sign (what it plans
-        with), read through its parameter service."""
-        names = [f"design.{f}" for f in DESIGN_FIELDS] + ["critical_margin",
+        with), read through its parameter service; the margin in force is the one its state
+        reports (the controller's, which the node follows) once a state has arrived."""
+        names = [f"design.{f}" for f in DESIGN_FIELDS] + ["limits.critical_margin",
                                                            "allow_beyond_critical", "friction"]
         res = self.call(self.softening_params, GetParameters.Request(names=names), 15.0)
         if res is None or len(res.values) != len(names):
@@ -279,7 +281,12 @@ class _Session:
         values = dict(zip(names, (parameter_value_to_python(v) for v in res.values),
                           strict=True))
         design = RobotDesign(**{f: values[f"design.{f}"] for f in DESIGN_FIELDS})
-        margin = 1.5 if values["allow_beyond_critical"] else float(values["critical_margin"])
+        margin = float(values["limits.critical_margin"])
+        state = self.live.state
+        if state is not None and state.total_tension_limit > 0:
+            margin = state.total_tension_limit / euler_critical_tension(design)
+        if values["allow_beyond_critical"]:
+            margin = 1.5
         return design, margin, str(values["friction"])
 
     def close(self) -> None:
