@@ -142,3 +142,27 @@ def test_coupled_step_settles_with_the_configured_gains_and_not_per_tendon():
                          duty_rate_per_s=g.duty_rate_per_s)
     slow = coupled_step(per_tendon, (2.0, 2.0), (15.0, 2.0))
     assert settling_time(slow[:, 0], slow[:, 1], 15.0) > 2.5
+
+
+def test_setpoint_weight_scales_the_setpoint_in_the_proportional_term_only():
+    g = PIGains(kp=0.1, ki=1.0, setpoint_weight=0.5, duty_rate_per_s=math.inf)
+    pi = TensionPI(g)
+    pi.update(0.0, 0.0, DT)  # bumpless start at 0
+    # P on (b sp - meas) = 0.5 * 4 - 1 = 1; I integrates the full error 3 from this step on
+    assert pi.update(4.0, 1.0, DT) == pytest.approx(0.1 * 1.0)
+    assert pi.update(4.0, 1.0, DT) == pytest.approx(0.1 * 1.0 + 1.0 * 3.0 * DT)
+    pair = TensionPairPI(PIGains(kp=0.1, ki=0.0, kp_differential=0.2, ki_differential=0.0,
+                                 setpoint_weight=1.0, setpoint_weight_differential=0.5,
+                                 duty_rate_per_s=math.inf))
+    pair.update((0.0, 0.0), (0.0, 0.0), DT)
+    d1, d2 = pair.update((6.0, 2.0), (1.0, 1.0), DT)
+    p_c = 0.1 * 0.5 * ((6 + 2) - (1 + 1))        # b = 1
+    p_d = 0.2 * 0.5 * (0.5 * (6 - 2) - (1 - 1))  # b_d = 0.5
+    assert (d1, d2) == pytest.approx((p_c + p_d, p_c - p_d))
+
+
+def test_bad_setpoint_weight_names_the_field():
+    with pytest.raises(ValueError, match="setpoint_weight_differential"):
+        PIGains(setpoint_weight_differential=0.0)
+    with pytest.raises(ValueError, match="setpoint_weight"):
+        PIGains(setpoint_weight=1.5)

@@ -16,10 +16,13 @@
                                    # is nearly slack (coupled tendon paths)
       ki: 0.08                     # (duty/(N s))
       feed_forward: 0.0167         # (duty/N) = 0.9 / stall tension at full duty (54 N)
+      setpoint_weight: 1.0         # b of the P term (-): 1 = plain PI
       # differential mode T1 - T2 (the robot bending, ~30x more compliant than the common
-      # mode): higher gains settle a 2 -> 15 N step of one tendon in ~1.3 s (0.02/0.08: > 6 s)
-      kp_differential: 0.15        # (duty/N)
-      ki_differential: 0.6         # (duty/(N s))
+      # mode): higher gains settle a 2 -> 15 N step of one tendon in ~1.4 s (0.02/0.08: > 6 s);
+      # the setpoint weight keeps its overshoot at ~1 % over 0-30 ms of loop latency
+      kp_differential: 0.2         # (duty/N)
+      ki_differential: 0.8         # (duty/(N s))
+      setpoint_weight_differential: 0.7   # (-)
     limits:
       duty_min: -0.5               # (-)
       duty_max: 1.0                # (-)

@@ -79,7 +79,9 @@ GAIN_PARAMS = {"gains.kp": "kp", "gains.ki": "ki", "gains.feed_forward": "feed_f
                "limits.duty_min": "duty_min", "limits.duty_max": "duty_max",
                "limits.duty_rate_per_s": "duty_rate_per_s",
                "gains.kp_differential": "kp_differential",
-               "gains.ki_differential": "ki_differential"}
+               "gains.ki_differential": "ki_differential",
+               "gains.setpoint_weight": "setpoint_weight",
+               "gains.setpoint_weight_differential": "setpoint_weight_differential"}
 #: Pretension is reached when both errors are below this (N) ...
 PRETENSION_TOLERANCE_N = 0.25
 #: Highest rate (Hz) of the watchdog timer of the measurement trigger.
@@ -188,10 +190,14 @@ class TensionControllerNode(Node):
         declare("gains.ki", g.ki, "integral gain (duty/(N s))", low=0.0, high=10.0)
         declare("gains.feed_forward", 1.0 / 54.0, "feed-forward (duty/N; 1/stall tension)",
                 low=0.0, high=1.0)
-        declare("gains.kp_differential", 0.15, "proportional gain of the differential mode "
+        declare("gains.kp_differential", 0.2, "proportional gain of the differential mode "
                 "(T1 - T2) (duty/N)", low=0.0, high=1.0)
-        declare("gains.ki_differential", 0.6, "integral gain of the differential mode "
+        declare("gains.ki_differential", 0.8, "integral gain of the differential mode "
                 "(duty/(N s))", low=0.0, high=10.0)
+        declare("gains.setpoint_weight", 1.0, "weight of the setpoint in the common mode's "
+                "proportional term (-, 1 = plain PI)", low=0.01, high=1.0)
+        declare("gains.setpoint_weight_differential", 0.7, "weight of the setpoint in the "
+                "differential mode's proportional term (-)", low=0.01, high=1.0)
         declare("limits.duty_min", g.duty_min, "lowest duty (-)", low=-1.0, high=0.0)
         declare("limits.duty_max", g.duty_max, "highest duty (-)", low=0.0, high=1.0)
         declare("limits.duty_rate_per_s", g.duty_rate_per_s, "duty rate limit (1/s)",
