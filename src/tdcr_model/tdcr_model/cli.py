@@ -16,6 +16,10 @@ import sys
 
 import numpy as np
 
+from .argtypes import finite as _finite
+from .argtypes import integer as _int
+from .argtypes import nonnegative as _nonneg
+from .argtypes import positive as _positive
 from .critical import critical_tension, critical_tip_force
 from .design import PRESETS, RobotDesign, preset
 from .stability import stability
@@ -43,37 +47,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, exit code 2
         raise UsageError(message)
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    v = _finite(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return v
-
-
-def _positive(text: str) -> float:
-    v = _finite(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return v
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
 
 
 def _add_design(p: argparse.ArgumentParser) -> None:

@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tdcr_model.argtypes import nonnegative as _nonneg
+from tdcr_model.argtypes import positive as _positive
 from tdcr_model.design import PRESETS, preset
 from tdcr_model.shape import extract_backbone, load_point_cloud, shape_errors
 from tdcr_model.statics import forward_statics
@@ -51,26 +53,6 @@ class UsageError(Exception):
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):
         raise UsageError(message)
-
-
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be finite and > 0, got {text!r}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text!r}")
-    return v
 
 
 def _add_topics(p: argparse.ArgumentParser) -> None:
