@@ -57,7 +57,7 @@ setup(
             'tdcr = tdcr_softening.ros.tdcr_cli:main',
             'tdcr_rig = tdcr_softening.bringup:main',
             'tdcr_analyze = tdcr_softening.analyze_cli:main',
-            'tdcr_experiment = tdcr_softening.stiffness_experiment:main',
+            'tdcr_experiment = tdcr_softening.ros.stiffness_experiment:main',
         ],
     },
 )

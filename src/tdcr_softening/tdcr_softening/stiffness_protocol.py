@@ -7,7 +7,7 @@ displacement along the force against the force gives K (Fig. 18). Each configura
 repeated ``trials`` times, with a return to the straight robot (theta_d = 0 at a low total
 tension) after each repetition.
 
-:func:`experiment_steps` lists what the runner (:mod:`tdcr_softening.stiffness_experiment`)
+:func:`experiment_steps` lists what the runner (:mod:`tdcr_softening.ros.stiffness_experiment`)
 does, in order, so the sequence follows the bag contract of
 :mod:`tdcr_softening.experiment_analysis`: a configuration is commanded and allowed to settle
 *before* the unloaded (zero) ``tip_force`` message that starts a trial; each load is one

@@ -56,14 +56,18 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from tdcr_model.argtypes import finite as _finite
+from tdcr_model.argtypes import nonnegative as _nonneg
+from tdcr_model.argtypes import positive as _positive
+from tdcr_model.argtypes import positive_integer as _trials
 from tdcr_model.design import PRESETS, RobotDesign
 from tdcr_model.stability import euler_critical_tension
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState
 from tdcr_msgs_py.srv import SetSofteningCommand
 
-from . import bringup
-from .analysis import PAPER_WEIGHTS_G
-from .stiffness_protocol import (
+from .. import bringup
+from ..analysis import PAPER_WEIGHTS_G
+from ..stiffness_protocol import (
     DEFAULT_DIRECTION_RAD,
     DEFAULT_THETA_D,
     DEFAULT_TOTALS,
@@ -401,9 +405,9 @@ class _Runner:
 
 # ---------------------------------------------------------------------------- main
 def _report(args) -> int:
-    from .analyze_cli import _jsonable, stiffness_table
-    from .experiment_analysis import ExperimentError, analyse_stiffness, read_experiment
-    from .recording import RecordingError
+    from ..analyze_cli import _jsonable, stiffness_table
+    from ..experiment_analysis import ExperimentError, analyse_stiffness, read_experiment
+    from ..recording import RecordingError
 
     try:
         data = read_experiment(args.bag)
@@ -416,7 +420,7 @@ def _report(args) -> int:
                      "K_pred: nonlinear model, same loads, tensions held; K_lin: linearised)",
                      *stiffness_table(result)]), flush=True)
     if args.plot:
-        from .experiment_plots import plot_stiffness
+        from ..experiment_plots import plot_stiffness
 
         plot_stiffness(result, args.plot, title=f"theta_d = {args.theta:.4f} rad")
         _say(f"wrote {args.plot}")
@@ -536,40 +540,6 @@ def _attached_controller_running(session: _Session, timeout_s: float = 5.0) -> b
         if session.live.controller_mode == bringup.MODE_RUNNING:
             return True
     return False
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return v
-
-
-def _nonneg(text: str) -> float:
-    v = _finite(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
-    return v
-
-
-def _positive(text: str) -> float:
-    v = _finite(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
-    return v
-
-
-def _trials(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {text!r}")
-    return v
 
 
 def build_parser() -> argparse.ArgumentParser:
