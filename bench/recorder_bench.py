@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from tdcr_softening.recording import read_bag
+    from tdcr_softening.recording import compare_runs, compare_stamped, read_bag
 
     bindir = Path(sys.executable).parent
     procs = [subprocess.Popen([str(bindir / n), "--ros-args", "--log-level", "warn"],
@@ -83,37 +83,25 @@ def main(argv=None) -> int:
         node.destroy_node()
         rclpy.shutdown()
     data = read_bag(bag)
-    # Compared where both listened (the recorder and this subscriber are matched seconds apart
-    # on a loaded machine; the recorder stops first): tensions by header stamp over the common
-    # span, reliable commands by receive time (system clock, this host) over the common span
-    # less 0.5 s at each end, where the bag's run must be exactly a run of the subscriber's.
+    # Compared where both listened (recording.compare_stamped / compare_runs): tensions by
+    # header stamp over the common span, reliable commands by receive time (system clock,
+    # this host) over the common span less 0.5 s at each end, where the bag's run must be
+    # exactly a run of the subscriber's.
     rows = {}
-    margin_ns = 500_000_000
     for topic in got:
         msgs = data.messages.get(topic, [])
         times = [t for t, _ in msgs]
         span = (times[-1] - times[0]) * 1e-9 if len(times) > 1 else 0.0
         sub = got[topic]
-        if not msgs or not sub:
-            rows[topic] = {"bag": len(msgs), "subscriber_in_window": 0, "compared": 0,
-                           "difference": max(len(msgs), len(sub)), "rate_hz": 0.0}
-            continue
         if topic.endswith("tendon_tensions"):
-            keys = [(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in msgs]
-            lo, hi = max(keys[0], sub[0]), min(keys[-1], sub[-1])
-            in_bag = [k for k in keys if lo <= k <= hi]
-            window = [k for k in sub if lo <= k <= hi]
-            diff = len(set(window) ^ set(in_bag))
+            cmp = compare_stamped([(m.header.stamp.sec, m.header.stamp.nanosec)
+                                   for _, m in msgs], sub)
+            in_bag, window = cmp.in_bag, cmp.in_subscriber
+            diff = len(cmp.missing_in_bag) + len(cmp.missing_in_subscriber)
         else:
-            lo = max(times[0], sub[0][0]) + margin_ns
-            hi = min(times[-1], sub[-1][0]) - margin_ns
-            in_bag = [tuple(m.data) for t, m in msgs if lo <= t <= hi]
-            data_sub = [d for _, d in sub]
-            n = len(in_bag)
-            starts = [i for i in range(len(data_sub) - n + 1)
-                      if data_sub[i] == in_bag[0] and data_sub[i:i + n] == in_bag] if n else []
-            window = [d for t, d in sub if lo <= t <= hi]
-            diff = 0 if starts else max(1, abs(len(window) - n))
+            runs = compare_runs([(t, tuple(m.data)) for t, m in msgs], sub)
+            in_bag, window = runs.bag_run, runs.subscriber_window
+            diff = 0 if runs.contiguous else max(1, abs(len(window) - len(in_bag)))
         rows[topic] = {"bag": len(msgs), "subscriber_in_window": len(window),
                        "compared": len(in_bag), "difference": diff,
                        "rate_hz": len(msgs) / span if span else 0.0}

@@ -16,19 +16,10 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdcr_softening.recording import read_bag
+from tdcr_softening.recording import compare_runs, compare_stamped, read_bag
 
 BIN = Path(sys.executable).parent
 RECORD_S = 60.0
-
-
-def _contiguous_in(part: list, whole: list) -> bool:
-    """``part`` appears in ``whole`` as one contiguous run (nothing lost, nothing added)."""
-    if not part:
-        return False
-    n = len(part)
-    return any(whole[i:i + n] == part for i in range(len(whole) - n + 1)
-               if whole[i] == part[0])
 
 
 @pytest.mark.slow
@@ -77,24 +68,19 @@ def test_sixty_seconds_of_the_simulated_rig_are_recorded_without_loss(ros_contex
     rec_c = [(t, tuple(m.data)) for t, m in data.messages["/tdcr/motor_commands"]]
     assert len(rec_t) >= 0.9 * 100 * RECORD_S  # 100 Hz tensions
     assert len(rec_c) >= 0.9 * 20 * RECORD_S  # 20 Hz control
-    # Compared where both listened: the recorder and this subscriber are matched with the
-    # publishers at different moments of discovery (seconds apart on a loaded machine), and
-    # the recorder stopped first. Tensions by their header stamps over the common span ...
-    lo, hi = max(rec_t[0], tensions[0]), min(rec_t[-1], tensions[-1])
-    window = [t for t in tensions if lo <= t <= hi]
-    in_bag = [t for t in rec_t if lo <= t <= hi]
-    assert len(window) >= 0.8 * 100 * RECORD_S, (len(window), lo, hi)
-    missing_in_bag = sorted(set(window) - set(in_bag))
-    missing_in_sub = sorted(set(in_bag) - set(window))
+    # Compared where both listened (recording.compare_stamped / compare_runs): tensions by
+    # their header stamps over the common span ...
+    cmp = compare_stamped(rec_t, tensions)
+    window, in_bag = cmp.in_subscriber, cmp.in_bag
+    assert len(window) >= 0.8 * 100 * RECORD_S, (len(window), len(in_bag))
+    missing_in_bag, missing_in_sub = cmp.missing_in_bag, cmp.missing_in_subscriber
     # best effort (sensor QoS): either side may miss a sample on a loaded machine; the counts
     # agree to 0.1 %. Reliable topics below: exactly the same messages, in order.
     assert len(missing_in_bag) + len(missing_in_sub) <= 0.001 * len(window), (
         len(window), len(in_bag), missing_in_bag[:5], missing_in_sub[:5])
     # ... and the reliable commands by receive time (both system clock, this host) over the
     # common span less 0.5 s at each end: the bag's run is exactly a run of the subscriber's
-    margin_ns = 500_000_000
-    c_lo = max(rec_c[0][0], commands[0][0]) + margin_ns
-    c_hi = min(rec_c[-1][0], commands[-1][0]) - margin_ns
-    bag_run = [d for t, d in rec_c if c_lo <= t <= c_hi]
+    runs = compare_runs(rec_c, commands, margin_ns=500_000_000)
+    bag_run = runs.bag_run
     assert len(bag_run) >= 0.8 * 20 * RECORD_S, (len(bag_run), len(rec_c), len(commands))
-    assert _contiguous_in(bag_run, [d for _, d in commands])
+    assert runs.contiguous

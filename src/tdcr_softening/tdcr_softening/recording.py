@@ -379,3 +379,58 @@ def iter_raw(path: str | os.PathLike,
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         for conn, timestamp, raw in reader.messages(connections=conns):
             yield conn.topic, timestamp, bytes(raw)
+
+
+# ------------------------------------------------------------------ checking a recording
+@dataclass(frozen=True)
+class StampedComparison:
+    """A bag's messages against an independent subscriber's, by unique key (e.g. header
+    stamps), over the span both received (``lo`` .. ``hi``)."""
+
+    in_bag: list
+    in_subscriber: list
+    missing_in_bag: list
+    missing_in_subscriber: list
+
+
+def compare_stamped(bag_keys: Sequence, subscriber_keys: Sequence) -> StampedComparison:
+    """Compare two sorted key lists where both listened: the recorder and a subscriber are
+    matched with a publisher at different moments of discovery (seconds apart on a loaded
+    machine) and stop at different moments, so only the common span says anything."""
+    if not bag_keys or not subscriber_keys:
+        return StampedComparison([], [], list(subscriber_keys), list(bag_keys))
+    lo = max(bag_keys[0], subscriber_keys[0])
+    hi = min(bag_keys[-1], subscriber_keys[-1])
+    in_bag = [k for k in bag_keys if lo <= k <= hi]
+    in_sub = [k for k in subscriber_keys if lo <= k <= hi]
+    return StampedComparison(in_bag, in_sub, sorted(set(in_sub) - set(in_bag)),
+                             sorted(set(in_bag) - set(in_sub)))
+
+
+@dataclass(frozen=True)
+class RunComparison:
+    """A bag's run of messages against a subscriber's (:func:`compare_runs`): ``contiguous``
+    when ``bag_run`` stands as one unbroken run in the subscriber's messages."""
+
+    bag_run: list
+    subscriber_window: list
+    contiguous: bool
+
+
+def compare_runs(bag: Sequence[tuple[int, object]], subscriber: Sequence[tuple[int, object]],
+                 margin_ns: int = 500_000_000) -> RunComparison:
+    """Compare messages without unique keys (e.g. reliable motor commands) by receive time
+    (ns, one clock for both, e.g. the system clock of one host) over the common span less
+    ``margin_ns`` at each end: nothing lost or added means the bag's run appears unbroken in
+    the subscriber's sequence."""
+    if not bag or not subscriber:
+        return RunComparison([], [], False)
+    lo = max(bag[0][0], subscriber[0][0]) + margin_ns
+    hi = min(bag[-1][0], subscriber[-1][0]) - margin_ns
+    run = [v for t, v in bag if lo <= t <= hi]
+    window = [v for t, v in subscriber if lo <= t <= hi]
+    values = [v for _, v in subscriber]
+    n = len(run)
+    found = n > 0 and any(values[i] == run[0] and values[i:i + n] == run
+                          for i in range(len(values) - n + 1))
+    return RunComparison(run, window, found)
