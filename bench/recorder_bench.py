@@ -39,7 +39,7 @@ def main(argv=None) -> int:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64MultiArray
 
-    from tdcr_softening.recording import compare_runs, compare_stamped, read_bag
+    from tdcr_softening.bag import compare_runs, compare_stamped, read_bag
 
     bindir = Path(sys.executable).parent
     procs = [subprocess.Popen([str(bindir / n), "--ros-args", "--log-level", "warn"],

@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import ast
 import sys
 from importlib import metadata
 from pathlib import Path
 
 import rclpy
-import yaml
-from driver_helpers import BIN, CONFIG, ROOT
+from driver_helpers import BIN, ROOT
 
 
 def test_console_script_and_share_files_are_installed():
@@ -22,33 +20,14 @@ def test_console_script_and_share_files_are_installed():
         assert (share / rel).read_text() == (ROOT / "src" / "tdcr_driver" / rel).read_text()
 
 
-def test_launch_file_starts_the_lifecycle_node_with_the_config():
-    launch = ROOT / "src" / "tdcr_driver" / "launch" / "driver.launch.py"
-    text = launch.read_text()
-    calls = [n for n in ast.walk(ast.parse(text)) if isinstance(n, ast.Call)
-             and getattr(n.func, "id", "") == "LifecycleNode"]
-    assert len(calls) == 1
-    kw = {k.arg: k.value for k in calls[0].keywords}
-    assert (kw["package"].value, kw["executable"].value) == ("tdcr_driver", "driver_node")
-    assert (kw["name"].value, kw["namespace"].value) == ("driver", "tdcr")
-    assert "driver.yaml" in text
-
-
-def test_every_parameter_in_the_yaml_is_declared(ros_context):
+def test_driver_defaults(ros_context):
+    """(Every parameter of driver.yaml is declared and equals the default:
+    tests/model/test_graph.py.)"""
     from tdcr_driver.nodes.driver_node import DriverNode
 
-    def flatten(d, prefix=""):
-        for k, v in d.items():
-            if isinstance(v, dict):
-                yield from flatten(v, f"{prefix}{k}.")
-            else:
-                yield f"{prefix}{k}"
-
-    params = yaml.safe_load(CONFIG.read_text())["/**"]["ros__parameters"]
     node = DriverNode(context=ros_context,
                       parameter_overrides=[rclpy.parameter.Parameter("autostart", value=False)])
     try:
-        declared = set(node._parameters)
         assert node.get_parameter("port").value == "/dev/ttyACM0"
         assert node.get_parameter("command_timeout_s").value == 0.15
         assert node.get_parameter("tension_limit_n").value == 45.0
@@ -56,9 +35,6 @@ def test_every_parameter_in_the_yaml_is_declared(ros_context):
         assert node.get_parameter("sensor_rate_hz").value == 100.0
     finally:
         node.destroy_node()
-    names = set(flatten(params))
-    assert names <= declared, names - declared
-    assert declared - names <= {"use_sim_time", "start_type_description_service"}
 
 
 def test_live_calibration_changes_are_validated(ros_context):

@@ -3,17 +3,14 @@ bad requests, the prediction stream, diagnostics, launch file and installed inte
 
 from __future__ import annotations
 
-import ast
 import math
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 from node_process import BIN, ROOT, start_process, stop_process
@@ -247,44 +244,6 @@ def test_measured_tensions_give_path_and_margin(client):
 
 
 # ------------------------------------------------------------------ packaging
-def test_launch_file_names_existing_executable_and_parameters(ros_context):
-    launch = ROOT / "src" / "tdcr_model" / "launch" / "model.launch.py"
-    tree = ast.parse(launch.read_text())
-    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
-             and getattr(n.func, "id", "") == "Node"]
-    assert len(calls) == 1
-    kw = {k.arg: k.value for k in calls[0].keywords}
-    assert kw["package"].value == "tdcr_model"
-    executable = kw["executable"].value
-    scripts = {ep.name for ep in metadata.distribution("tdcr_model").entry_points
-               if ep.group == "console_scripts"}
-    assert executable in scripts
-    assert (BIN / executable).exists()
-    assert "config" in launch.read_text() and "model.yaml" in launch.read_text()
-    share = Path(sys.prefix) / "share" / "tdcr_model"
-    assert (share / "launch" / "model.launch.py").is_file()
-    assert (share / "config" / "model.yaml").is_file()
-
-    # every parameter in the YAML is one the node declares
-    from tdcr_model.nodes.model_node import ModelNode
-
-    params = yaml.safe_load(CONFIG.read_text())["/**"]["ros__parameters"]
-
-    def flatten(d, prefix=""):
-        for k, v in d.items():
-            if isinstance(v, dict):
-                yield from flatten(v, f"{prefix}{k}.")
-            else:
-                yield f"{prefix}{k}"
-
-    node = ModelNode(context=ros_context)
-    try:
-        declared = set(node._parameters)
-    finally:
-        node.destroy_node()
-    assert set(flatten(params)) <= declared
-
-
 def test_interface_definitions_are_installed_for_other_languages():
     share = Path(sys.prefix) / "share" / "tdcr_msgs_py"
     src = ROOT / "src" / "tdcr_msgs_py"

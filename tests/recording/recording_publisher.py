@@ -17,12 +17,12 @@ import argparse
 import sys
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from tdcr_model.nodes.runner import spin
 from tdcr_msgs_py.msg import SofteningState
 
 RATES_HZ = {'/tdcr/tendon_tensions': 100.0, '/tdcr/motor_commands': 20.0,
@@ -83,17 +83,7 @@ def main() -> None:
 
     node.create_timer(options.change_after_s, change_gain)
     print('fake_rig publishing', flush=True)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        print(f'fake_rig sent {seq}', flush=True)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(node, on_stop=lambda: print(f'fake_rig sent {seq}', flush=True))
 
 
 if __name__ == '__main__':

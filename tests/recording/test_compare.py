@@ -1,6 +1,6 @@
 """Checking a recording against an independent subscriber where both listened (pure)."""
 
-from tdcr_softening.recording import compare_runs, compare_stamped
+from tdcr_softening.bag import compare_runs, compare_stamped
 
 
 def test_compare_stamped_uses_the_common_span_only():

@@ -34,7 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 
 from tdcr_msgs_py.msg import SofteningState
-from tdcr_softening.recording import (
+from tdcr_softening.bag import (
     BagWriter,
     RecordingError,
     TopicQos,

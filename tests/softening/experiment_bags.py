@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from tdcr_softening.recording import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS, BagWriter
+from tdcr_softening.bag import LATCHED_QOS, RELIABLE_QOS, SENSOR_QOS, BagWriter
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 T = STORE.types

@@ -7,12 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from tdcr_softening.analysis import (
-    PAPER_WEIGHTS_G,
-    fit_stiffness,
-    tracking_stats,
-    weight_force_n,
-)
+from tdcr_softening.experiment.stiffness import PAPER_WEIGHTS_G, fit_stiffness, weight_force_n
+from tdcr_softening.experiment.tracking import tracking_stats
 
 
 def test_weights_are_converted_with_standard_gravity():

@@ -21,18 +21,21 @@ import pytest
 from tdcr_model.design import PRESETS
 from tdcr_model.shape import points_from_pointcloud2
 from tdcr_model.statics import TipForce, forward_statics, inverse_statics
-from tdcr_softening.analysis import PAPER_WEIGHTS_G, weight_force_n
-from tdcr_softening.experiment_analysis import (
+from tdcr_softening.bag import LATCHED_QOS, SENSOR_QOS, BagWriter
+from tdcr_softening.experiment.data import (
     ExperimentError,
     ExperimentTopics,
-    analyse_stiffness,
-    analyse_tracking,
-    predict_group,
     read_experiment,
     read_point_clouds,
-    segment_experiment,
 )
-from tdcr_softening.recording import LATCHED_QOS, SENSOR_QOS, BagWriter
+from tdcr_softening.experiment.segments import segment_experiment
+from tdcr_softening.experiment.stiffness import (
+    PAPER_WEIGHTS_G,
+    analyse_stiffness,
+    predict_group,
+    weight_force_n,
+)
+from tdcr_softening.experiment.tracking import analyse_tracking
 
 DESIGN = PRESETS["paper-2disk"]
 SNAPSHOT = {"design": {"source": "/tdcr/model", **DESIGN.to_dict()}}
@@ -279,7 +282,7 @@ def _is_png(path: Path) -> bool:
 
 
 def test_plots_write_pngs_and_return_their_data(tmp_path, statics_bag):
-    from tdcr_softening.experiment_plots import plot_stiffness, plot_tracking
+    from tdcr_softening.experiment.plots import plot_stiffness, plot_tracking
 
     path, exp = statics_bag
     data = read_experiment(path)

@@ -1,8 +1,8 @@
-"""The one-command simulated rig (the README's main job) and the launch files for ROS users."""
+"""The one-command simulated rig (the README's main job) and the Docker files (the launch files:
+tests/model/test_graph.py)."""
 
 from __future__ import annotations
 
-import ast
 import math
 import re
 import subprocess
@@ -14,8 +14,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
-GRAPH_TOPICS = {"/tdcr/predicted_shape", "/tdcr/measured_shape", "/tdcr/predicted_tip",
-                "/tdcr/measured_tip"}
 
 
 def _run_rig(tmp_path, *extra):
@@ -37,7 +35,7 @@ def test_simulated_rig_in_one_process_runs_the_demo_and_stops_cleanly(tmp_path):
     assert "the graph's executor stopped" not in p.stderr, p.stderr
     assert "never retrieved" not in p.stderr, p.stderr  # nothing destroyed under a callback
     _check_demo(p, tmp_path)
-    from tdcr_softening.recording import read_bag
+    from tdcr_softening.bag import read_bag
 
     # the controller's last command, recorded in the same process: motors released
     last = read_bag(tmp_path / "bag").messages["/tdcr/motor_commands"][-1][1]
@@ -56,45 +54,11 @@ def _check_demo(p, tmp_path):
     assert abs(err_deg) < 1.0, out  # simulated tip angle averaged over 2 s, friction off
     assert math.isfinite(theta_meas)
     # the run was recorded and the bag is readable
-    from tdcr_softening.recording import read_bag
+    from tdcr_softening.bag import read_bag
 
     counts = read_bag(tmp_path / "bag").counts
     assert counts["/tdcr/tendon_tensions"] > 100
     assert counts["/tdcr/tension_setpoints"] > 10
-
-
-def _nodes(launch: Path):
-    tree = ast.parse(launch.read_text())
-    for call in ast.walk(tree):
-        if isinstance(call, ast.Call) and getattr(call.func, "id", "") == "Node":
-            kw = {k.arg: k.value for k in call.keywords}
-            yield kw, ast.get_source_segment(launch.read_text(), call)
-
-
-@pytest.mark.parametrize("name", ["sim.launch.py", "rig.launch.py"])
-def test_launch_files_name_what_exists(name):
-    launch = ROOT / "src" / "tdcr_softening" / "launch" / name
-    text = launch.read_text()
-    seen = set()
-    for kw, src in _nodes(launch):
-        package = kw["package"].value
-        executable = kw["executable"].value
-        seen.add(executable)
-        if package == "rviz2":
-            continue
-        scripts = {ep.name for ep in metadata.distribution(package).entry_points
-                   if ep.group == "console_scripts"}
-        assert executable in scripts, f"{package} has no executable {executable}"
-        assert kw["namespace"].value == "tdcr"
-        for cfg in re.findall(r"_config\('(\w+)', '([\w.]+)'\)", src):
-            assert (ROOT / "src" / cfg[0] / "config" / cfg[1]).is_file(), cfg
-            assert (Path(sys.prefix) / "share" / cfg[0] / "config" / cfg[1]).is_file(), cfg
-    hardware = "simulator_node" if name.startswith("sim") else "driver_node"
-    assert {hardware, "tension_controller", "model_node", "softening_node"} <= seen
-    assert "rviz2" in text
-    rviz = (ROOT / "src" / "tdcr_softening" / "config" / "tdcr.rviz").read_text()
-    assert set(re.findall(r"Value: (/tdcr/\w+)", rviz)) == GRAPH_TOPICS
-    assert "Fixed Frame: tdcr_base" in rviz
 
 
 def test_docker_files_name_what_exists():

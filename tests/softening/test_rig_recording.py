@@ -16,7 +16,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from tdcr_softening.recording import compare_runs, compare_stamped, read_bag
+from tdcr_softening.bag import compare_runs, compare_stamped, read_bag
 
 BIN = Path(sys.executable).parent
 RECORD_S = 60.0

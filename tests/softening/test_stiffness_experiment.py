@@ -21,20 +21,10 @@ import pytest
 from tdcr_model.design import preset
 from tdcr_model.statics import TipForce, forward_statics, minimum_total_tension
 from tdcr_model.stiffness import tip_stiffness
-from tdcr_softening.analysis import PAPER_WEIGHTS_G
-from tdcr_softening.experiment_analysis import analyse_stiffness, read_experiment
+from tdcr_softening.experiment import protocol
+from tdcr_softening.experiment.data import read_experiment
+from tdcr_softening.experiment.stiffness import PAPER_WEIGHTS_G, analyse_stiffness
 from tdcr_softening.planner import stiffness_curve
-from tdcr_softening.stiffness_protocol import (
-    Configure,
-    ExperimentPlan,
-    Load,
-    Straight,
-    Unload,
-    experiment_steps,
-    parse_total,
-    resolve_totals,
-    tracking_settled,
-)
 
 BIN = Path(sys.executable).parent
 THETA_D = -math.pi / 4
@@ -46,12 +36,12 @@ K_TOLERANCE_PCT = 5.0
 
 # ---------------------------------------------------------------------------- pure parts
 def test_parse_total_accepts_min_offsets_and_numbers_and_names_bad_entries():
-    assert parse_total("min") == ("min", 0.0)
-    assert parse_total("MIN+0.5") == ("min", 0.5)
-    assert parse_total("13") == ("value", 13.0)
+    assert protocol.parse_total("min") == ("min", 0.0)
+    assert protocol.parse_total("MIN+0.5") == ("min", 0.5)
+    assert protocol.parse_total("13") == ("value", 13.0)
     for bad in ("x", "min+y", "-1", "nan", "0"):
         with pytest.raises(ValueError, match="total tension"):
-            parse_total(bad)
+            protocol.parse_total(bad)
 
 
 def test_min_is_the_minimum_feasible_total_tension_plus_the_margin():
@@ -59,28 +49,29 @@ def test_min_is_the_minimum_feasible_total_tension_plus_the_margin():
     ref = minimum_total_tension(DESIGN, THETA_D)
     assert ref.converged and ref.t2 == pytest.approx(0.0, abs=1e-9)
     curve = stiffness_curve(DESIGN, THETA_D)
-    totals = resolve_totals(["min", "min+0.3", "13", "17"], curve, min_margin_n=0.2)
+    totals = protocol.resolve_totals(["min", "min+0.3", "13", "17"], curve, min_margin_n=0.2)
     assert totals == pytest.approx([ref.total_tension + 0.2, ref.total_tension + 0.5, 13.0,
                                     17.0], abs=1e-9)
     with pytest.raises(ValueError, match=r"outside the feasible range \[8\.88"):
-        resolve_totals(["30"], curve)
+        protocol.resolve_totals(["30"], curve)
     with pytest.raises(ValueError, match="at least one"):
-        resolve_totals([], curve)
+        protocol.resolve_totals([], curve)
 
 
 def test_steps_follow_the_bag_contract():
-    plan = ExperimentPlan(totals_n=(9.0, 13.0), weights_g=(5.0, 2.0), trials=2)
-    steps = list(experiment_steps(plan))
-    per_trial = [Configure, Unload, Load, Load, Unload, Straight]
+    plan = protocol.ExperimentPlan(totals_n=(9.0, 13.0), weights_g=(5.0, 2.0), trials=2)
+    steps = list(protocol.experiment_steps(plan))
+    per_trial = [protocol.Configure, protocol.Unload, protocol.Load, protocol.Load,
+                 protocol.Unload, protocol.Straight]
     assert [type(s) for s in steps] == per_trial * 4
-    assert [s.total_tension_n for s in steps if isinstance(s, Configure)] == [9, 9, 13, 13]
+    assert [s.total_tension_n for s in steps if isinstance(s, protocol.Configure)] == [9, 9, 13, 13]
     # the reference after the configuration, the weights in increasing mass, off before straight
     assert steps[1].reference and not steps[4].reference
     assert [s.mass_g for s in steps[2:4]] == [2.0, 5.0]
     fx, fy = steps[3].force_n  # 5 g along -y0
     assert fx == pytest.approx(0.0, abs=1e-15) and fy == pytest.approx(-0.005 * G)
     assert plan.hold_s == plan.settle_s + plan.window_s
-    assert ExperimentPlan(totals_n=(9.0,)).weights_g == PAPER_WEIGHTS_G
+    assert protocol.ExperimentPlan(totals_n=(9.0,)).weights_g == PAPER_WEIGHTS_G
 
 
 @pytest.mark.parametrize("kwargs, needle", [
@@ -91,15 +82,16 @@ def test_steps_follow_the_bag_contract():
 ])
 def test_bad_plans_name_the_field(kwargs, needle):
     with pytest.raises(ValueError, match=needle):
-        ExperimentPlan(**kwargs)
+        protocol.ExperimentPlan(**kwargs)
 
 
 def test_tracking_settled_judges_the_window_mean():
     t = np.arange(0.0, 2.0, 0.01)
     m = np.column_stack([5.0 + 0.05 * np.sin(40 * t), np.full(t.size, 1.0)])
-    assert tracking_settled(t, m, (5.0, 1.0), now_s=2.0, window_s=0.5, tol_n=0.03)
-    assert not tracking_settled(t, m, (5.0, 1.1), now_s=2.0, window_s=0.5, tol_n=0.03)
-    assert not tracking_settled(t[:5], m[:5], (5.0, 1.0), now_s=2.0, window_s=0.5, tol_n=0.03)
+    assert protocol.tracking_settled(t, m, (5.0, 1.0), now_s=2.0, window_s=0.5, tol_n=0.03)
+    assert not protocol.tracking_settled(t, m, (5.0, 1.1), now_s=2.0, window_s=0.5, tol_n=0.03)
+    assert not protocol.tracking_settled(t[:5], m[:5], (5.0, 1.0), now_s=2.0, window_s=0.5,
+                                         tol_n=0.03)
 
 
 def test_help_and_bad_arguments():

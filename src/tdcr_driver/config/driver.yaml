@@ -19,7 +19,7 @@
     amplifier: adc                  # adc (PMX analog outputs -> Arduino ADC) or pmx (TCP)
     adc:
       offset_counts: [102.0, 102.0]           # ADC counts at 0 N (tare sets them)
-      gain_n_per_count: [0.05556, 0.05556]    # N per count
+      gain_n_per_count: [0.05555555555555555, 0.05555555555555555]   # N per count (1/18)
     pmx:
       url: socket://192.168.1.100:55000
       value_query: "MSV?"           # check the PMX command list for your channel set-up

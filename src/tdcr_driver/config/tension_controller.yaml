@@ -2,12 +2,13 @@
 # Ranges are declared in the node; gains, limits and the rate can be changed live.
 /**:
   ros__parameters:
-    design:                        # for T_BP = EI pi^2 / (L/n)^2, eq. (13)
+    design:                        # the robot (Table I); T_BP = EI pi^2 / (L/n)^2, eq. (13)
       length_m: 0.4                # L (m)
       num_disks: 2                 # n (-)
       hole_distance_m: 0.013       # r_d (m)
       youngs_modulus_pa: 169.52e9  # E (Pa)
       second_moment_m4: 5.27e-13   # I (m^4)
+      friction_coefficient: 0.19   # mu (-)
     control_rate_hz: 20.0          # (Hz); 100-200 Hz work too
     loop_trigger: measurement      # measurement: update on the reading that completes a
                                    # period (timer as fallback); timer: on the timer only
@@ -15,7 +16,7 @@
       kp: 0.02                     # (duty/N); 0.01 left a slow ~3 s oscillation when a tendon
                                    # is nearly slack (coupled tendon paths)
       ki: 0.08                     # (duty/(N s))
-      feed_forward: 0.0167         # (duty/N) = 0.9 / stall tension at full duty (54 N)
+      feed_forward: 0.018518518518518517   # (duty/N) = 1 / stall tension at full duty (54 N)
       setpoint_weight: 1.0         # b of the P term (-): 1 = plain PI
       # differential mode T1 - T2 (the robot bending, ~30x more compliant than the common
       # mode): higher gains settle a 2 -> 15 N step of one tendon in ~1.4 s (0.02/0.08: > 6 s);

@@ -1,30 +1,13 @@
 """Start the TDCR model node in /tdcr with the 2-disk prototype's parameters.
 
     ros2 launch tdcr_model model.launch.py [params_file:=/path/to/model.yaml]
+
+The node (package, executable, name, parameter file) is the one of the stack's graph
+description, ``tdcr_model.graph.NODES['model']``.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration
-from launch_ros.actions import Node
+from tdcr_model.graph import single_node_launch
 
 
 def generate_launch_description():
-    default_params = os.path.join(get_package_share_directory('tdcr_model'), 'config',
-                                  'model.yaml')
-    params_file = LaunchConfiguration('params_file')
-    return LaunchDescription([
-        DeclareLaunchArgument('params_file', default_value=default_params,
-                              description='parameters of the model node (YAML)'),
-        Node(
-            package='tdcr_model',
-            executable='model_node',
-            namespace='tdcr',
-            name='model',
-            parameters=[params_file],
-            output='screen',
-        ),
-    ])
+    return single_node_launch('model')

@@ -10,16 +10,20 @@ force applied to the tip, f_e = N [cos RAD, sin RAD] in the base frame; ``critic
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 
 import numpy as np
 
-from .argtypes import finite as _finite
-from .argtypes import integer as _int
-from .argtypes import nonnegative as _nonneg
-from .argtypes import positive as _positive
+from .cli_support import (
+    ArgumentParser,
+    UsageError,
+    finite,
+    integer,
+    nonnegative,
+    positive,
+    run_subcommand,
+)
 from .critical import critical_tension, critical_tip_force
 from .design import PRESETS, RobotDesign, preset
 from .stability import stability
@@ -40,32 +44,23 @@ BIFURCATION_VARY = ("tension-1", "tension-2", "tension-both", "tip-force", "disk
                     "friction", "total-tension", "theta")
 
 
-class UsageError(Exception):
-    """A bad command-line argument (exit code 2)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):  # one line, exit code 2
-        raise UsageError(message)
-
-
 def _add_design(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("design")
     g.add_argument("--design", default="paper-2disk", choices=sorted(PRESETS),
                    help="design preset (default paper-2disk)")
-    g.add_argument("--length", type=_finite, help="backbone length L (m)")
-    g.add_argument("--disks", type=_int, help="number of disks n")
-    g.add_argument("--disk-radius", type=_finite, help="tendon hole distance r_d (m)")
-    g.add_argument("--youngs-modulus", type=_finite, help="Young's modulus E (Pa)")
-    g.add_argument("--inertia", type=_finite, help="second moment of area I (m^4)")
-    g.add_argument("--friction", type=_finite, help="friction coefficient mu (-)")
+    g.add_argument("--length", type=finite, help="backbone length L (m)")
+    g.add_argument("--disks", type=integer, help="number of disks n")
+    g.add_argument("--disk-radius", type=finite, help="tendon hole distance r_d (m)")
+    g.add_argument("--youngs-modulus", type=finite, help="Young's modulus E (Pa)")
+    g.add_argument("--inertia", type=finite, help="second moment of area I (m^4)")
+    g.add_argument("--friction", type=finite, help="friction coefficient mu (-)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
 def _add_tip(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--tip-force", type=_nonneg, default=0.0,
+    p.add_argument("--tip-force", type=nonnegative, default=0.0,
                    help="tip force magnitude F_e (N), applied to the tip")
-    p.add_argument("--tip-angle", type=_finite, default=0.0,
+    p.add_argument("--tip-angle", type=finite, default=0.0,
                    help="tip force direction phi (rad) in the base frame; -pi/2 = compressive")
 
 
@@ -92,34 +87,34 @@ def _tip(t) -> dict:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="tdcr-model", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = ArgumentParser(prog="tdcr-model", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
 
     f = sub.add_parser("forward", help="forward statics: tensions -> configuration")
     _add_design(f)
-    f.add_argument("--t1", type=_nonneg, required=True, help="tension of tendon 1 (N)")
-    f.add_argument("--t2", type=_nonneg, required=True, help="tension of tendon 2 (N)")
+    f.add_argument("--t1", type=nonnegative, required=True, help="tension of tendon 1 (N)")
+    f.add_argument("--t2", type=nonnegative, required=True, help="tension of tendon 2 (N)")
     _add_tip(f)
     f.add_argument("--releasing", action="store_true",
                    help="friction for releasing tendons (default: pulling)")
 
     i = sub.add_parser("inverse", help="inverse statics: (theta_d, T_d) -> tensions")
     _add_design(i)
-    i.add_argument("--theta", type=_finite, required=True, help="tip angle theta_d (rad)")
-    i.add_argument("--total-tension", type=_nonneg, required=True, help="T_d = T1 + T2 (N)")
+    i.add_argument("--theta", type=finite, required=True, help="tip angle theta_d (rad)")
+    i.add_argument("--total-tension", type=nonnegative, required=True, help="T_d = T1 + T2 (N)")
     _add_tip(i)
 
     c = sub.add_parser("critical-force", help="critical tendon force T_BP (analytic, numeric)")
     _add_design(c)
-    c.add_argument("--tip-force", type=_finite, default=0.0,
+    c.add_argument("--tip-force", type=finite, default=0.0,
                    help="axial tip force (N), positive = compressive")
 
     s = sub.add_parser("stiffness", help="tip stiffness K_xx, K_yy and the 2x2 compliance")
     _add_design(s)
-    s.add_argument("--t1", type=_nonneg, help="tension of tendon 1 (N)")
-    s.add_argument("--t2", type=_nonneg, help="tension of tendon 2 (N)")
-    s.add_argument("--theta", type=_finite, help="commanded tip angle theta_d (rad)")
-    s.add_argument("--total-tension", type=_nonneg, help="commanded total tension T_d (N)")
+    s.add_argument("--t1", type=nonnegative, help="tension of tendon 1 (N)")
+    s.add_argument("--t2", type=nonnegative, help="tension of tendon 2 (N)")
+    s.add_argument("--theta", type=finite, help="commanded tip angle theta_d (rad)")
+    s.add_argument("--total-tension", type=nonnegative, help="commanded total tension T_d (N)")
     s.add_argument("--mode", choices=MODES, default="fixed-tensions",
                    help="fixed-tensions (default) or held-angle")
 
@@ -127,10 +122,10 @@ def build_parser() -> argparse.ArgumentParser:
     _add_design(w)
     w.add_argument("--vary", choices=VARY, required=True,
                    help="tension-1, tension-2, tension-both (T1 = T2 = value/2) or tip-force")
-    w.add_argument("--range", type=_finite, nargs=2, metavar=("START", "STOP"), required=True)
-    w.add_argument("--step", type=_positive, required=True)
-    w.add_argument("--t1", type=_nonneg, default=0.0, help="fixed T1 (N) when not varied")
-    w.add_argument("--t2", type=_nonneg, default=0.0, help="fixed T2 (N) when not varied")
+    w.add_argument("--range", type=finite, nargs=2, metavar=("START", "STOP"), required=True)
+    w.add_argument("--step", type=positive, required=True)
+    w.add_argument("--t1", type=nonnegative, default=0.0, help="fixed T1 (N) when not varied")
+    w.add_argument("--t2", type=nonnegative, default=0.0, help="fixed T2 (N) when not varied")
     _add_tip(w)
     fmt = w.add_mutually_exclusive_group()
     fmt.add_argument("--csv", action="store_true", help="CSV rows (default: a table)")
@@ -140,19 +135,19 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--vary", choices=BIFURCATION_VARY, required=True,
                    help="continuation parameter (tension-both: T1 = T2 = value/2; "
                         "total-tension/theta: inverse statics)")
-    b.add_argument("--range", type=_finite, nargs=2, metavar=("START", "STOP"), required=True)
-    b.add_argument("--t1", type=_nonneg, default=0.0, help="fixed T1 (N) when not varied")
-    b.add_argument("--t2", type=_nonneg, default=0.0, help="fixed T2 (N) when not varied")
-    b.add_argument("--theta", type=_finite, default=0.0, help="fixed theta_d (rad), inverse")
-    b.add_argument("--total-tension", type=_nonneg, default=0.0, help="fixed T_d (N), inverse")
+    b.add_argument("--range", type=finite, nargs=2, metavar=("START", "STOP"), required=True)
+    b.add_argument("--t1", type=nonnegative, default=0.0, help="fixed T1 (N) when not varied")
+    b.add_argument("--t2", type=nonnegative, default=0.0, help="fixed T2 (N) when not varied")
+    b.add_argument("--theta", type=finite, default=0.0, help="fixed theta_d (rad), inverse")
+    b.add_argument("--total-tension", type=nonnegative, default=0.0, help="fixed T_d (N), inverse")
     _add_tip(b)
     b.add_argument("--releasing", action="store_true",
                    help="friction for releasing tendons (default: pulling)")
     b.add_argument("--discover", action="store_true",
                    help="find disconnected branches from the paper's 3^n 8^n initial guesses")
-    b.add_argument("--discover-at", type=_finite, nargs="+", metavar="VALUE",
+    b.add_argument("--discover-at", type=finite, nargs="+", metavar="VALUE",
                    help="parameter values for discovery (default: 7/8 of the range)")
-    b.add_argument("--count-at", type=_finite, metavar="VALUE",
+    b.add_argument("--count-at", type=finite, metavar="VALUE",
                    help="report the configurations of the diagram at this parameter value")
     b.add_argument("--out", default=".", help="output folder for diagram.json and diagram.png")
     b.add_argument("--format", choices=("png", "svg"), default="png", help="plot format")
@@ -417,35 +412,9 @@ _COMMANDS = {"forward": _cmd_forward, "inverse": _cmd_inverse, "critical-force":
              "bifurcation": _cmd_bifurcation}
 
 
-def _jsonable(obj):
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return _jsonable(obj.item())
-    return obj
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-        out: list[str] = []
-        data = _COMMANDS[args.command](args, out)
-    except UsageError as exc:
-        print(f"tdcr-model: error: {exc}", file=sys.stderr)
-        return 2
-    except ValueError as exc:  # validation in the core names the field
-        print(f"tdcr-model: error: {exc}", file=sys.stderr)
-        return 2
-    if getattr(args, "json", False):
-        print(json.dumps(_jsonable(data)))
-    else:
-        print("\n".join(out))
-    return 0
+    # validation in the core raises ValueError naming the field: a bad argument too
+    return run_subcommand("tdcr-model", build_parser(), _COMMANDS, argv)
 
 
 if __name__ == "__main__":  # pragma: no cover

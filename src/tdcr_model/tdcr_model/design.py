@@ -17,9 +17,10 @@ All quantities are SI (m, N, Pa, m^4, rad).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields, replace
 
-__all__ = ["PRESETS", "RobotDesign", "preset"]
+__all__ = ["DESIGN_FIELDS", "FIELD_UNITS", "PRESETS", "RobotDesign", "preset"]
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,24 @@ class RobotDesign:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, object]) -> RobotDesign:
+        """The design of a mapping field name -> value (a parameter set, a bag's snapshot, a
+        JSON object); keys that are not fields are ignored, ``friction_coefficient`` may be
+        missing (0). Raises ValueError naming the missing or invalid field."""
+        missing = [f for f in DESIGN_FIELDS if f not in values and f != "friction_coefficient"]
+        if missing:
+            raise ValueError(f"the design lacks {', '.join(missing)}")
+        return cls(**{f: values[f] for f in DESIGN_FIELDS if f in values})
+
+
+#: The fields of a design, in declaration order (the ROS parameters ``design.<field>``).
+DESIGN_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(RobotDesign))
+#: The unit of each field, for parameter descriptions and tables.
+FIELD_UNITS = {"length_m": "m", "num_disks": "-", "hole_distance_m": "m",
+               "youngs_modulus_pa": "Pa", "second_moment_m4": "m^4",
+               "friction_coefficient": "-"}
 
 
 #: The paper's calibrated prototypes (Table I). The 1-disk prototype has no intermediate

@@ -16,6 +16,7 @@ raises ``ValueError`` naming the offending field.
 from __future__ import annotations
 
 import array
+import importlib
 import math
 import sys
 
@@ -23,6 +24,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Pose, PoseStamped, Quaternion, Vector3
 from nav_msgs.msg import Path
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from tdcr_msgs_py.msg import Configuration, StabilityMargin
@@ -41,16 +43,20 @@ from .statics import (
 __all__ = [
     "BASE_FRAME",
     "RESIDUAL_UNKNOWN",
+    "TENDON_NAMES",
     "angle_from_quaternion",
     "configuration_from_msg",
     "configuration_to_msg",
     "design_from_msg",
     "design_to_msg",
+    "joint_state_from_tensions",
+    "message_class",
     "path_from_result",
     "quaternion_from_angle",
     "seconds_from_stamp",
     "stability_margin_msg",
     "stamp_from_seconds",
+    "tensions_from_joint_state",
     "tip_force_from_vector",
     "tip_pose_stamped",
     "vector_from_tip_force",
@@ -382,6 +388,60 @@ def stability_margin_msg(header: Header, t1: float, t2: float, critical_tension:
     return StabilityMargin(header=_copy_header(header), tension_1=t1, tension_2=t2,
                            critical_tension=critical, margin=margin, stable=bool(stable),
                            converged=bool(converged))
+
+
+# --------------------------------------------------------------------------- tensions
+#: The joint names of the tendons in every JointState of the stack (``tendon_tensions``,
+#: ``tension_setpoints``): ``effort`` holds their tensions in N.
+TENDON_NAMES = ("tendon_1", "tendon_2")
+
+
+def tensions_from_joint_state(msg) -> tuple[float, float]:
+    """(T1, T2) of a JointState's ``effort``, by name (``tendon_1``, ``tendon_2``) or, when
+    it has no names, by order. The one reader of tensions in the stack: every node, CLI and
+    the bag analysis use it (any object with ``name`` and ``effort`` works, e.g. a message a
+    bag reader deserialised).
+
+    The values are returned as given (N, possibly negative or not finite): judging them is
+    the caller's policy. Raises ValueError saying what is wrong with the message's layout.
+    """
+    effort = list(msg.effort)
+    names = list(msg.name)
+    if names:
+        missing = [n for n in TENDON_NAMES if n not in names]
+        if missing:
+            raise ValueError(f"names must include {', '.join(TENDON_NAMES)}; missing "
+                             f"{', '.join(missing)}")
+        index = [names.index(n) for n in TENDON_NAMES]
+        if max(index) >= len(effort):
+            raise ValueError(f"effort has fewer entries ({len(effort)}) than name "
+                             f"({len(names)})")
+        return float(effort[index[0]]), float(effort[index[1]])
+    if len(effort) < 2:
+        raise ValueError(f"effort needs 2 entries (N), got {len(effort)}")
+    return float(effort[0]), float(effort[1])
+
+
+def joint_state_from_tensions(t1: float, t2: float, stamp=None) -> JointState:
+    """A JointState with ``name = TENDON_NAMES`` and ``effort = [t1, t2]`` (N); ``stamp`` a
+    Time (or ``rclpy.time.Time``) for the header. Raises ValueError naming a non-finite
+    tension (no NaN reaches a message)."""
+    msg = JointState(name=list(TENDON_NAMES),
+                     effort=[_finite("tension_1", t1), _finite("tension_2", t2)])
+    if stamp is not None:
+        msg.header.stamp = _as_time(stamp)
+    return msg
+
+
+# --------------------------------------------------------------------------- types
+def message_class(type_name: str):
+    """The Python class of an interface type ``pkg/msg/Name`` (or ``pkg/srv/Name``); raises
+    ValueError for a malformed name, ImportError/AttributeError when it is not installed."""
+    parts = type_name.split("/")
+    if len(parts) != 3 or not all(parts):
+        raise ValueError(f"an interface type is 'package/msg/Name', got {type_name!r}")
+    package, kind, name = parts
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 # --------------------------------------------------------------------------- time

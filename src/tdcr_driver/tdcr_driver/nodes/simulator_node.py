@@ -28,7 +28,7 @@ import math
 import time
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -40,25 +40,16 @@ from std_msgs.msg import Float64MultiArray, Header
 from std_srvs.srv import SetBool
 
 from tdcr_model import ros_convert as conv
-from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.nodes.diagnostics import DIAGNOSTICS_TOPIC, diagnostics
 from tdcr_model.nodes.runner import spin_node
+from tdcr_model.ros_params import declare_design_parameters, design_from_node
 from tdcr_model.statics import NO_FORCE, TipForce
 
 from ..plant import RigParams, RigPlant, weight_force
 
-TENDON_NAMES = ("tendon_1", "tendon_2")
-DEFAULT_DESIGN = PRESETS["paper-2disk"]
-DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
-                 "second_moment_m4", "friction_coefficient")
-
 
 def _range(low, high):
     return [FloatingPointRange(from_value=float(low), to_value=float(high))]
-
-
-def stamp_of(seconds: float) -> Time:
-    sec = math.floor(seconds)
-    return Time(sec=int(sec), nanosec=min(round((seconds - sec) * 1e9), 999_999_999))
 
 
 class SimulatorNode(Node):
@@ -68,7 +59,7 @@ class SimulatorNode(Node):
         super().__init__("simulator", namespace=kwargs.pop("namespace", "tdcr"), **kwargs)
         self._declare_parameters()
         gp = self.get_parameter
-        design = RobotDesign(**{f: gp(f"design.{f}").value for f in DESIGN_FIELDS})
+        design = design_from_node(self)
         self.params = RigParams(
             design=design, pulley_radius_m=gp("pulley_radius_m").value,
             tendon_stiffness_n_per_m=gp("tendon_stiffness_n_per_m").value,
@@ -97,7 +88,7 @@ class SimulatorNode(Node):
                                                    qos_profile_sensor_data)
         self._pub_path = self.create_publisher(Path, "measured_shape", reliable)
         self._pub_tip = self.create_publisher(PoseStamped, "measured_tip", reliable)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, reliable)
         self._pub_clock = self.create_publisher(Clock, "/clock", reliable) \
             if self.publish_clock else None
         self.create_subscription(Float64MultiArray, "motor_commands", self._on_command, reliable)
@@ -115,11 +106,7 @@ class SimulatorNode(Node):
             self.declare_parameter(name, value, ParameterDescriptor(
                 description=description, read_only=read_only, **ranges))
 
-        d = DEFAULT_DESIGN
-        for name in DESIGN_FIELDS:
-            value = getattr(d, name)
-            declare(f"design.{name}", int(value) if name == "num_disks" else float(value),
-                    f"robot design: {name} (SI)")
+        declare_design_parameters(self)
         declare("friction", "pulling", "friction sign of the tendons: pulling or releasing")
         declare("time_scale", 1.0, "simulated seconds per wall second (-)",
                 floating_point_range=_range(0.1, 100.0))
@@ -192,7 +179,7 @@ class SimulatorNode(Node):
     # ------------------------------------------------------------------ loop
     def _stamp(self) -> Time:
         if self.publish_clock:
-            return stamp_of(self.sim_time_s)
+            return conv.stamp_from_seconds(self.sim_time_s)
         return self.get_clock().now().to_msg()
 
     def _tick(self) -> None:
@@ -213,12 +200,13 @@ class SimulatorNode(Node):
         self.sim_time_s += self.tick_s
         self._ticks += 1
         if self._pub_clock is not None:
-            self._pub_clock.publish(Clock(clock=stamp_of(self.sim_time_s)))
+            self._pub_clock.publish(Clock(clock=conv.stamp_from_seconds(self.sim_time_s)))
         stamp = self._stamp()
-        t1, t2 = self.plant.measure()
-        msg = JointState(name=list(TENDON_NAMES), effort=[t1, t2])
-        msg.header.stamp = stamp
-        self._pub_tensions.publish(msg)
+        try:
+            self._pub_tensions.publish(conv.joint_state_from_tensions(*self.plant.measure(),
+                                                                      stamp))
+        except ValueError as exc:  # never a NaN reading on the topic
+            self.get_logger().error(f"reading not published: {exc}", throttle_duration_sec=1.0)
         if self._ticks % self.shape_every == 0:
             cfg = self.plant.configuration
             if cfg is not None and cfg.converged:
@@ -229,18 +217,14 @@ class SimulatorNode(Node):
     def _diagnose(self) -> None:
         wall = time.monotonic() - self._wall_start
         factor = (self.sim_time_s - self._sim_start) / wall if wall > 0 else 0.0
-        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: simulator",
-                                  hardware_id="tdcr_simulator", level=DiagnosticStatus.OK,
-                                  message="simulating")
         values = {"simulated time (s)": f"{self.sim_time_s - self._sim_start:.3f}",
                   "real-time factor": f"{factor:.3f}", "time scale": f"{self.time_scale:g}",
                   "statics failures": self.plant.paths.failures,
                   "tensions (N)": ", ".join(f"{t:.3f}" for t in self.plant.tensions_n),
                   "weight hung": self._weight_on, **self._stats}
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self._stamp()
-        self._pub_diag.publish(arr)
+        self._pub_diag.publish(diagnostics(self, "simulator", "tdcr_simulator",
+                                           DiagnosticStatus.OK, "simulating", values,
+                                           self._stamp()))
 
 
 def main(args=None) -> None:

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import math
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -60,16 +60,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from std_srvs.srv import SetBool, Trigger
 
-from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.nodes.diagnostics import DIAGNOSTICS_TOPIC, diagnostics
 from tdcr_model.nodes.runner import spin_node
+from tdcr_model.ros_convert import TENDON_NAMES, tensions_from_joint_state
+from tdcr_model.ros_params import declare_design_parameters, design_from_node
 from tdcr_model.stability import euler_critical_tension
 
 from ..pi_controller import PIGains, SetpointValidator, TensionPairPI, TensionPI
 
-TENDON_NAMES = ("tendon_1", "tendon_2")
-DEFAULT_DESIGN = PRESETS["paper-2disk"]
-DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
-                 "second_moment_m4")
 #: ``~/state`` mode codes.
 MODES = {"disabled": 0.0, "startup": 1.0, "running": 2.0, "fault": 3.0, "emergency_stop": 4.0,
          "stale": 5.0}
@@ -100,23 +98,6 @@ def _range(low, high):
     return [FloatingPointRange(from_value=float(low), to_value=float(high))]
 
 
-def tensions_from_joint_state(msg: JointState) -> tuple[float, float]:
-    """(T1, T2) from ``effort``: by name (tendon_1, tendon_2) or, without names, by order.
-    Values are returned as given (the validator / caller judges them)."""
-    effort = list(msg.effort)
-    if msg.name:
-        index = {n: k for k, n in enumerate(msg.name)}
-        missing = [n for n in TENDON_NAMES if n not in index]
-        if missing:
-            raise ValueError(f"names must include {', '.join(TENDON_NAMES)}")
-        if max(index[n] for n in TENDON_NAMES) >= len(effort):
-            raise ValueError("effort has fewer entries than name")
-        return float(effort[index["tendon_1"]]), float(effort[index["tendon_2"]])
-    if len(effort) < 2:
-        raise ValueError(f"effort needs 2 entries (N), got {len(effort)}")
-    return float(effort[0]), float(effort[1])
-
-
 class TensionControllerNode(Node):
     """PI tension control of both tendons with start-up check and safety (module docstring)."""
 
@@ -125,7 +106,7 @@ class TensionControllerNode(Node):
                          **kwargs)
         self._declare_parameters()
         gp = self.get_parameter
-        self.design = RobotDesign(**{f: gp(f"design.{f}").value for f in DESIGN_FIELDS})
+        self.design = design_from_node(self)
         self.critical_tension_n = euler_critical_tension(self.design)
         self.gains = self._gains_from({})
         # per-tendon PIs for the start-up (one tendon at a time), the pair once running
@@ -152,7 +133,7 @@ class TensionControllerNode(Node):
         reliable = QoSProfile(depth=10)
         self._pub_cmd = self.create_publisher(Float64MultiArray, "motor_commands", reliable)
         self._pub_state = self.create_publisher(Float64MultiArray, "~/state", reliable)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, reliable)
         self.create_subscription(JointState, "tension_setpoints", self._on_setpoint, reliable)
         self.create_subscription(JointState, "tendon_tensions", self._on_tensions,
                                  qos_profile_sensor_data)
@@ -175,11 +156,7 @@ class TensionControllerNode(Node):
                 desc.floating_point_range = _range(low, high)
             self.declare_parameter(name, value, desc)
 
-        d = DEFAULT_DESIGN
-        for name in DESIGN_FIELDS:
-            v = getattr(d, name)
-            declare(f"design.{name}", int(v) if name == "num_disks" else float(v),
-                    f"robot design for T_BP: {name} (SI)", read_only=True)
+        declare_design_parameters(self)  # for T_BP, eq. (13)
         declare("control_rate_hz", 20.0, "control loop rate (Hz)", low=1.0, high=1000.0)
         self.declare_parameter("loop_trigger", "measurement", ParameterDescriptor(
             description="measurement: update in the callback of the reading that completes a "
@@ -499,19 +476,14 @@ class TensionControllerNode(Node):
     def _diagnose(self) -> None:
         level = {"running": DiagnosticStatus.OK, "startup": DiagnosticStatus.OK,
                  "disabled": DiagnosticStatus.WARN}.get(self.mode, DiagnosticStatus.ERROR)
-        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: tension control",
-                                  hardware_id="tdcr_tension_controller", level=level,
-                                  message=self.message)
         values = {"mode": self.mode, "rejected setpoints": self.validator.rejections,
                   "last rejection": self.validator.last_reason,
                   "setpoint (N)": ", ".join(f"{v:.3f}" for v in self.setpoint),
                   "command (duty)": ", ".join(f"{v:.3f}" for v in self.command),
                   "loop period (s)": f"{self.loop_period_s:.4f}",
                   "critical tension T_BP (N)": f"{self.critical_tension_n:.4f}"}
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._pub_diag.publish(arr)
+        self._pub_diag.publish(diagnostics(self, "tension control", "tdcr_tension_controller",
+                                           level, self.message, values))
 
 
 def main(args=None) -> None:

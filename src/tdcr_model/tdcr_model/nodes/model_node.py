@@ -20,12 +20,13 @@ serving. Frames and signs: README, "Frames and sign conventions".
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 import traceback
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 from rcl_interfaces.msg import (
@@ -45,19 +46,16 @@ from tdcr_msgs_py.srv import ForwardStatics, InverseStatics, Stability, TipStiff
 
 from .. import ros_convert as conv
 from ..critical import critical_tension
-from ..design import PRESETS, RobotDesign
+from ..design import RobotDesign
+from ..ros_params import DESIGN_PREFIX, declare_design_parameters, design_from_node
 from ..stability import euler_critical_tension, stability
 from ..statics import TipForce, forward_statics, inverse_statics
 from ..stiffness import MODES, tip_stiffness, tip_stiffness_at
+from .diagnostics import DIAGNOSTICS_TOPIC, diagnostics
 from .runner import spin_node
 
-TENDON_NAMES = ("tendon_1", "tendon_2")
-DEFAULT_DESIGN = PRESETS["paper-2disk"]
-DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
-                 "second_moment_m4", "friction_coefficient")
-DESIGN_UNITS = {"length_m": "m", "num_disks": "-", "hole_distance_m": "m",
-                "youngs_modulus_pa": "Pa", "second_moment_m4": "m^4",
-                "friction_coefficient": "-"}
+#: Backbone samples per subsegment of an answer when the request says 0.
+DEFAULT_SAMPLES = 20
 
 
 class RequestError(ValueError):
@@ -90,26 +88,24 @@ class ModelNode(Node):
     def __init__(self, **kwargs):
         super().__init__("model", namespace=kwargs.pop("namespace", "tdcr"), **kwargs)
         self._declare_parameters()
-        self.design = self._design_from_parameters()
+        self.design = design_from_node(self)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.frame_id = self.get_parameter("frame_id").value
 
         self._service_group = MutuallyExclusiveCallbackGroup()
         self._prediction_group = MutuallyExclusiveCallbackGroup()
-        self.create_service(ForwardStatics, "~/forward_statics", self._on_forward,
-                            callback_group=self._service_group)
-        self.create_service(InverseStatics, "~/inverse_statics", self._on_inverse,
-                            callback_group=self._service_group)
-        self.create_service(Stability, "~/stability", self._on_stability,
-                            callback_group=self._service_group)
-        self.create_service(TipStiffness, "~/tip_stiffness", self._on_stiffness,
-                            callback_group=self._service_group)
+        for srv_type, name, handler in ((ForwardStatics, "forward_statics", self._forward),
+                                        (InverseStatics, "inverse_statics", self._inverse),
+                                        (Stability, "stability", self._stability),
+                                        (TipStiffness, "tip_stiffness", self._stiffness)):
+            self.create_service(srv_type, f"~/{name}", functools.partial(self._serve, handler),
+                                callback_group=self._service_group)
 
         reliable = QoSProfile(depth=10)
         self._pub_path = self.create_publisher(Path, "predicted_shape", reliable)
         self._pub_tip = self.create_publisher(PoseStamped, "predicted_tip", reliable)
         self._pub_margin = self.create_publisher(StabilityMargin, "stability_margin", reliable)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, reliable)
         self.create_subscription(JointState, "tendon_tensions", self._on_tensions,
                                  qos_profile_sensor_data, callback_group=self._prediction_group)
         rate = self.get_parameter("prediction.max_rate_hz").value
@@ -131,18 +127,8 @@ class ModelNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _declare_parameters(self) -> None:
-        d = DEFAULT_DESIGN
-        for name in DESIGN_FIELDS:
-            unit = DESIGN_UNITS[name]
-            if name == "num_disks":
-                desc = ParameterDescriptor(description="number of spacer disks n (-)",
-                                           integer_range=[IntegerRange(from_value=1,
-                                                                       to_value=1000,
-                                                                       step=1)])
-                self.declare_parameter(f"design.{name}", int(d.num_disks), desc)
-            else:
-                desc = ParameterDescriptor(description=f"robot design: {name} ({unit})")
-                self.declare_parameter(f"design.{name}", float(getattr(d, name)), desc)
+        # the model node applies a design change live (the services' and predictions' design)
+        declare_design_parameters(self, read_only=False)
         self.declare_parameter("prediction.max_rate_hz", 20.0, ParameterDescriptor(
             description="highest rate of the prediction topics (Hz)", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.1, to_value=1000.0)]))
@@ -159,21 +145,16 @@ class ModelNode(Node):
             description="period of /diagnostics (s)", read_only=True,
             floating_point_range=[FloatingPointRange(from_value=0.05, to_value=60.0)]))
 
-    def _design_from_parameters(self, overrides: dict | None = None) -> RobotDesign:
-        values = {name: self.get_parameter(f"design.{name}").value for name in DESIGN_FIELDS}
-        values.update(overrides or {})
-        return RobotDesign(**values)
-
     def _on_set_parameters(self, params) -> SetParametersResult:
-        overrides = {p.name[len("design."):]: p.value for p in params
-                     if p.name.startswith("design.")}
+        overrides = {p.name[len(DESIGN_PREFIX):]: p.value for p in params
+                     if p.name.startswith(DESIGN_PREFIX)}
         for p in params:
             if p.name == "friction" and p.value not in ("pulling", "releasing"):
                 return SetParametersResult(successful=False,
                                            reason="friction must be 'pulling' or 'releasing'")
         if overrides:
             try:
-                new = self._design_from_parameters(overrides)
+                new = design_from_node(self, overrides)
             except (ValueError, TypeError) as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
             self.design = new
@@ -189,7 +170,9 @@ class ModelNode(Node):
             raise RequestError(f"design: {exc}") from None
 
     # ------------------------------------------------------------------ services
-    def _serve(self, response, handler, req):
+    def _serve(self, handler, req, response):
+        """A service callback: ``handler(req, response)``; a request never raises (a bad one
+        answers ``success = false`` naming the field) and the node keeps serving."""
         self._stats["requests"] += 1
         try:
             handler(req, response)
@@ -221,44 +204,31 @@ class ModelNode(Node):
             self._service_warm[cache] = r
         return r
 
-    def _on_forward(self, req, response):
-        return self._serve(response, self._forward, req)
+    def _request_common(self, req):
+        """The design, tip force and friction sign of a request (RequestError naming a bad
+        field)."""
+        return (self._request_design(req), conv.tip_force_from_vector(req.tip_force),
+                _friction(req.friction))
 
     def _forward(self, req, response):
-        design = self._request_design(req)
+        design, tip, friction = self._request_common(req)
         t1 = _tension("tension_1", req.tension_1)
         t2 = _tension("tension_2", req.tension_2)
-        tip = conv.tip_force_from_vector(req.tip_force)
-        friction = _friction(req.friction)
-        samples = int(req.samples_per_segment) or 20
-        x0 = None
-        if len(req.warm_start):
-            x0 = np.asarray(req.warm_start, dtype=float)
-            if x0.shape != (3 * design.num_disks,) or not np.all(np.isfinite(x0)):
-                raise RequestError(f"warm_start must hold {3 * design.num_disks} finite "
-                                   f"values, got {x0.shape[0]}")
+        samples = int(req.samples_per_segment) or DEFAULT_SAMPLES
+        x0 = _shooting_vector("warm_start", req.warm_start, design)
         r = self._solve_forward(design, t1, t2, tip, friction, samples, x0)
         response.solve_time_s = r.wall_time_s
-        if not r.converged:
-            response.success = False
-            response.message = f"forward statics did not converge: {r.message}"
+        if _not_converged(response, "forward statics", r):
             return
-        stable = stability(design, r).stable if req.evaluate_stability else None
-        response.configuration = conv.configuration_to_msg(
-            r, self.get_clock().now().to_msg(), self.frame_id, stable)
+        self._answer_configuration(response, design, r, req.evaluate_stability)
         response.success = True
         response.message = r.message
 
-    def _on_inverse(self, req, response):
-        return self._serve(response, self._inverse, req)
-
     def _inverse(self, req, response):
-        design = self._request_design(req)
+        design, tip, friction = self._request_common(req)
         theta = _finite("tip_angle", req.tip_angle)
         total = _tension("total_tension", req.total_tension)
-        tip = conv.tip_force_from_vector(req.tip_force)
-        friction = _friction(req.friction)
-        samples = int(req.samples_per_segment) or 20
+        samples = int(req.samples_per_segment) or DEFAULT_SAMPLES
         r = inverse_statics(design, theta, total, tip, y0=self._warm_inverse(design),
                             friction_sign=friction, samples_per_segment=samples)
         if not r.converged:
@@ -266,43 +236,36 @@ class ModelNode(Node):
                                 samples_per_segment=samples)
         response.solve_time_s = r.wall_time_s
         response.feasible = bool(r.feasible)
-        if not r.converged:
-            response.success = False
-            response.message = f"inverse statics did not converge: {r.message}"
+        if _not_converged(response, "inverse statics", r):
             return
         self._service_warm["inverse"] = r
         response.tension_1, response.tension_2 = float(r.t1), float(r.t2)
-        stable = stability(design, r.configuration).stable if req.evaluate_stability else None
-        response.configuration = conv.configuration_to_msg(
-            r.configuration, self.get_clock().now().to_msg(), self.frame_id, stable)
+        self._answer_configuration(response, design, r.configuration, req.evaluate_stability)
         response.success = bool(r.success)
         response.message = r.message
+
+    def _answer_configuration(self, response, design, result, evaluate_stability) -> None:
+        """The response's ``configuration`` from a converged result (with the stability
+        criterion when asked)."""
+        stable = stability(design, result).stable if evaluate_stability else None
+        response.configuration = conv.configuration_to_msg(
+            result, self.get_clock().now().to_msg(), self.frame_id, stable)
 
     def _warm_inverse(self, design):
         prev = self._service_warm.get("inverse")
         return prev if prev is not None and prev.configuration.design == design else None
 
-    def _on_stability(self, req, response):
-        return self._serve(response, self._stability, req)
-
     def _stability(self, req, response):
-        design = self._request_design(req)
+        design, tip, friction = self._request_common(req)
         t1 = _tension("tension_1", req.tension_1)
         t2 = _tension("tension_2", req.tension_2)
-        tip = conv.tip_force_from_vector(req.tip_force)
-        friction = _friction(req.friction)
-        if len(req.shooting_state):
-            x = np.asarray(req.shooting_state, dtype=float)
-            if x.shape != (3 * design.num_disks,) or not np.all(np.isfinite(x)):
-                raise RequestError(f"shooting_state must hold {3 * design.num_disks} finite "
-                                   f"values, got {x.shape[0]}")
+        x = _shooting_vector("shooting_state", req.shooting_state, design)
+        if x is not None:
             signs = (1.0, 1.0) if (friction == "pulling") == (t1 >= t2) else (-1.0, -1.0)
             st = stability(design, x=x, t1=t1, t2=t2, tip_force=tip, friction_sign=signs)
         else:
             r = self._solve_forward(design, t1, t2, tip, friction)
-            if not r.converged:
-                response.success = False
-                response.message = f"forward statics did not converge: {r.message}"
+            if _not_converged(response, "forward statics", r):
                 return
             st = stability(design, r)
         # the critical force under the axial part of the tip force (positive = compressive)
@@ -317,9 +280,6 @@ class ModelNode(Node):
             else -(t1 + t2)
         response.success = True
         response.message = st.message if crit.found else f"{st.message}; {crit.message}"
-
-    def _on_stiffness(self, req, response):
-        return self._serve(response, self._stiffness, req)
 
     def _stiffness(self, req, response):
         design = self._request_design(req)
@@ -336,9 +296,7 @@ class ModelNode(Node):
             t1 = _tension("tension_1", req.tension_1)
             t2 = _tension("tension_2", req.tension_2)
             r = self._solve_forward(design, t1, t2, friction=friction)
-            if not r.converged:
-                response.success = False
-                response.message = f"forward statics did not converge: {r.message}"
+            if _not_converged(response, "forward statics", r):
                 return
             k = tip_stiffness(design, r, mode)
         if not k.ok:
@@ -402,12 +360,8 @@ class ModelNode(Node):
         self._rate_window = [t for t in self._rate_window if now - t <= 5.0]
         rate = len(self._rate_window) / 5.0
         s = self._stats
-        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: model",
-                                  hardware_id="tdcr_model")
         failures = s["prediction_failures"] + s["request_failures"]
-        status.level = DiagnosticStatus.OK if s["prediction_failures"] == 0 else \
-            DiagnosticStatus.WARN
-        status.message = "ok" if failures == 0 else f"{failures} failed solves"
+        level = DiagnosticStatus.OK if s["prediction_failures"] == 0 else DiagnosticStatus.WARN
         values = {"solve rate (Hz)": f"{rate:.2f}", "predictions": s["predictions"],
                   "prediction failures": s["prediction_failures"],
                   "requests": s["requests"], "request failures": s["request_failures"],
@@ -415,10 +369,30 @@ class ModelNode(Node):
                   "last residual (N)": f"{s['last_residual']:.3e}",
                   "last solve (ms)": f"{s['last_solve_ms']:.3f}",
                   "critical tension T_BP (N)": f"{euler_critical_tension(self.design):.4f}"}
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._pub_diag.publish(arr)
+        self._pub_diag.publish(diagnostics(
+            self, "model", "tdcr_model", level,
+            "ok" if failures == 0 else f"{failures} failed solves", values))
+
+
+def _shooting_vector(name: str, values, design: RobotDesign) -> np.ndarray | None:
+    """A request's shooting vector (warm start, state): None when empty, else 3 n finite
+    values (RequestError naming the field otherwise)."""
+    if not len(values):
+        return None
+    x = np.asarray(values, dtype=float)
+    if x.shape != (3 * design.num_disks,) or not np.all(np.isfinite(x)):
+        raise RequestError(f"{name} must hold {3 * design.num_disks} finite values, got "
+                           f"{x.shape[0]}")
+    return x
+
+
+def _not_converged(response, what: str, result) -> bool:
+    """Answer ``success = false`` when ``result`` did not converge (True then)."""
+    if result.converged:
+        return False
+    response.success = False
+    response.message = f"{what} did not converge: {result.message}"
+    return True
 
 
 def _bounded(v: float) -> float:
@@ -429,27 +403,13 @@ def _bounded(v: float) -> float:
 
 
 def _tensions_from_joint_state(msg: JointState) -> tuple[float, float]:
-    """(T1, T2) in N from a JointState: by name (tendon_1, tendon_2) or, without names, by order.
-    Small negative readings (sensor noise around zero) are clamped to 0."""
-    effort = list(msg.effort)
-    if msg.name:
-        index = {n: k for k, n in enumerate(msg.name)}
-        missing = [n for n in TENDON_NAMES if n not in index]
-        if missing:
-            raise ValueError(f"names must include {', '.join(TENDON_NAMES)}; missing "
-                             f"{', '.join(missing)}")
-        try:
-            values = [effort[index[n]] for n in TENDON_NAMES]
-        except IndexError:
-            raise ValueError("effort has fewer entries than name") from None
-    else:
-        if len(effort) < 2:
-            raise ValueError(f"effort needs 2 entries (N), got {len(effort)}")
-        values = effort[:2]
-    for n, v in zip(TENDON_NAMES, values, strict=True):
+    """(T1, T2) in N of a measurement for the model: finite (ValueError naming the tendon
+    otherwise), small negative readings (sensor noise around zero) clamped to 0."""
+    values = conv.tensions_from_joint_state(msg)
+    for n, v in zip(conv.TENDON_NAMES, values, strict=True):
         if not math.isfinite(v):
             raise ValueError(f"effort of {n} is not finite: {v!r}")
-    return tuple(max(0.0, float(v)) for v in values)
+    return tuple(max(0.0, v) for v in values)
 
 
 def main(args=None) -> None:

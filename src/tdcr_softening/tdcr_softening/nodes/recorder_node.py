@@ -27,7 +27,6 @@ The bag itself is kept by :mod:`tdcr_softening.recording` (no rclpy there).
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import math
 import sys
@@ -44,24 +43,20 @@ from rcl_interfaces.msg import (
 from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from ..recording import BagWriter, RecordingError, TopicQos, default_bag_path
+from tdcr_model.nodes.runner import spin
+from tdcr_model.ros_convert import message_class
+from tdcr_model.ros_params import DESIGN_PREFIX
 
-#: Prefix of the parameters that hold the robot design (the model node's ``design.*``).
-DESIGN_PREFIX = 'design.'
+from ..bag import BagWriter, RecordingError, TopicQos, default_bag_path
+
 PARAMETER_EVENTS = '/parameter_events'
-
-
-def _message_class(msgtype: str):
-    """The Python class of ``pkg/msg/Name`` (ImportError/AttributeError if not installed)."""
-    package, kind, name = msgtype.split('/')
-    return getattr(importlib.import_module(f'{package}.{kind}'), name)
 
 
 def _jsonable(value):
@@ -213,7 +208,7 @@ class RecorderNode(Node):
         if not self.get_publishers_info_by_topic(topic):
             return  # only subscribers so far: the QoS to match is not known yet
         try:
-            cls = _message_class(msgtype)
+            cls = message_class(msgtype)
         except (ImportError, AttributeError, ValueError) as exc:
             self._skip(topic, f'type {msgtype} not importable: {exc}')
             return
@@ -370,24 +365,13 @@ def main(args=None) -> None:
             raise
         print('tdcr_record: stopped during start-up', file=sys.stderr)  # bag closed by then
         return
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        if rclpy.ok():
-            raise
-        # SIGTERM shut the context down while a callback was using it (a graph query, a
-        # publish): the same clean stop
-    finally:
+
+    def close() -> None:
         counts = node.close()
         print(f'tdcr_record: bag {node.bag_path} closed: {sum(counts.values())} messages on '
               f'{len(counts)} topics', flush=True)
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+
+    spin(node, on_stop=close)
 
 
 if __name__ == '__main__':  # pragma: no cover

@@ -22,8 +22,10 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from ..recording import RecordingError, bag_topics, iter_raw
-from .recorder_node import _message_class, to_rclpy_qos
+from tdcr_model.ros_convert import message_class
+
+from ..bag import RecordingError, bag_topics, iter_raw
+from .recorder_node import to_rclpy_qos
 
 NOT_REPLAYED_BY_DEFAULT = ('/parameter_events', '/rosout')
 #: Longest single sleep while waiting for the next message (s): keeps Ctrl-C/SIGTERM prompt.
@@ -47,7 +49,7 @@ class Replayer:
         self.publishers = {}
         for t in chosen:
             try:
-                cls = _message_class(t.msgtype)
+                cls = message_class(t.msgtype)
             except (ImportError, AttributeError, ValueError) as exc:
                 node.get_logger().warn(f'not replaying {t.name}: type {t.msgtype}: {exc}')
                 continue

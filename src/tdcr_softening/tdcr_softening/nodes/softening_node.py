@@ -32,16 +32,18 @@ from __future__ import annotations
 
 import traceback
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterEvent
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile, qos_profile_parameter_events
 from sensor_msgs.msg import JointState
 
-from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.nodes.diagnostics import DIAGNOSTICS_TOPIC, diagnostics
 from tdcr_model.nodes.runner import spin_node
+from tdcr_model.ros_convert import joint_state_from_tensions
+from tdcr_model.ros_params import declare_design_parameters, design_from_node
 from tdcr_model.stability import euler_critical_tension
 from tdcr_model.stiffness import MODES
 from tdcr_msgs_py.msg import SofteningCommand as SofteningCommandMsg
@@ -59,15 +61,10 @@ from ..planner import (
     stiffness_curve,
 )
 
-DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
-                 "second_moment_m4", "friction_coefficient")
 #: the controller's parameters that make the shared stability limit (same names here)
 LIMIT_PARAMETERS = ("limits.critical_margin", "allow_beyond_critical")
 #: period of the start-up query of the controller's limit until it answers (s)
 LIMIT_QUERY_PERIOD_S = 0.5
-DESIGN_UNITS = {"length_m": "m", "num_disks": "-", "hole_distance_m": "m",
-                "youngs_modulus_pa": "Pa", "second_moment_m4": "m^4",
-                "friction_coefficient": "-"}
 
 
 def command_from_msg(msg: SofteningCommandMsg) -> SofteningCommand:
@@ -85,17 +82,7 @@ def command_from_msg(msg: SofteningCommandMsg) -> SofteningCommand:
 class SofteningNode(Node):
     def __init__(self, **kwargs):
         super().__init__("softening", namespace=kwargs.pop("namespace", "tdcr"), **kwargs)
-        d = PRESETS["paper-2disk"]
-        for name in DESIGN_FIELDS:
-            if name == "num_disks":
-                self.declare_parameter(f"design.{name}", int(d.num_disks), ParameterDescriptor(
-                    description="number of spacer disks n (-)", read_only=True,
-                    integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)]))
-            else:
-                self.declare_parameter(f"design.{name}", float(getattr(d, name)),
-                                       ParameterDescriptor(description=f"robot design: {name} "
-                                                           f"({DESIGN_UNITS[name]})",
-                                                           read_only=True))
+        declare_design_parameters(self)
         self.declare_parameter("limits.critical_margin", 0.95, ParameterDescriptor(
             description="T_d <= critical_margin * T_BP while the controller's own value is not "
                         "known (standalone); the shared config/stability_limit.yaml sets it for "
@@ -119,8 +106,7 @@ class SofteningNode(Node):
             floating_point_range=[FloatingPointRange(from_value=1.0, to_value=500.0)]))
         self.declare_parameter("friction", "pulling", ParameterDescriptor(
             description="friction sign: pulling or releasing", read_only=True))
-        values = {n: self.get_parameter(f"design.{n}").value for n in DESIGN_FIELDS}
-        self.design = RobotDesign(**values)
+        self.design = design_from_node(self)
         self.mode = self.get_parameter("stiffness_mode").value
         if self.mode not in MODES:
             raise ValueError(f"stiffness_mode must be one of {', '.join(MODES)}")
@@ -142,7 +128,7 @@ class SofteningNode(Node):
         reliable = QoSProfile(depth=10)
         self._pub_sp = self.create_publisher(JointState, "tension_setpoints", reliable)
         self._pub_state = self.create_publisher(SofteningState, "~/state", reliable)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, reliable)
         self.create_subscription(SofteningCommandMsg, "softening_command", self._on_command,
                                  reliable)
         self.create_service(SetSofteningCommand, "~/set_command", self._on_set_command)
@@ -332,9 +318,7 @@ class SofteningNode(Node):
         if self.ramp is not None and not self._ramp_held:
             self.setpoint = self.ramp.advance(min(dt, 5 * self._period))
         if self.setpoint is not None and self.active is not None:
-            msg = JointState(name=["tendon_1", "tendon_2"], effort=list(self.setpoint))
-            msg.header.stamp = now.to_msg()
-            self._pub_sp.publish(msg)
+            self._pub_sp.publish(joint_state_from_tensions(*self.setpoint, now))
         self._publish_state(now)
 
     def _publish_state(self, now) -> None:
@@ -358,10 +342,6 @@ class SofteningNode(Node):
         self._pub_state.publish(st)
 
     def _diagnose(self) -> None:
-        status = DiagnosticStatus(name=f"{self.get_fully_qualified_name()}: softening",
-                                  hardware_id="tdcr_softening")
-        status.level = DiagnosticStatus.OK
-        status.message = self.message
         values = {"rejected commands": self.rejections,
                   "active": self.active is not None,
                   "ramping": (self.ramp is not None and not self.ramp.done
@@ -374,10 +354,8 @@ class SofteningNode(Node):
                            "K_xx (N/m)": f"{self.active.kxx:.4f}",
                            "K_yy (N/m)": f"{self.active.kyy:.4f}",
                            "margin (N)": f"{self.active.stability_margin:.4f}"})
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._pub_diag.publish(arr)
+        self._pub_diag.publish(diagnostics(self, "softening", "tdcr_softening",
+                                           DiagnosticStatus.OK, self.message, values))
 
 
 def main(args=None) -> None:

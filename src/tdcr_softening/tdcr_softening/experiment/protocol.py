@@ -7,9 +7,9 @@ displacement along the force against the force gives K (Fig. 18). Each configura
 repeated ``trials`` times, with a return to the straight robot (theta_d = 0 at a low total
 tension) after each repetition.
 
-:func:`experiment_steps` lists what the runner (:mod:`tdcr_softening.ros.stiffness_experiment`)
+:func:`experiment_steps` lists what the runner (:mod:`tdcr_softening.cli.experiment`)
 does, in order, so the sequence follows the bag contract of
-:mod:`tdcr_softening.experiment_analysis`: a configuration is commanded and allowed to settle
+:mod:`tdcr_softening.experiment.data`: a configuration is commanded and allowed to settle
 *before* the unloaded (zero) ``tip_force`` message that starts a trial; each load is one
 ``tip_force`` message held for at least ``settle_s + window_s``; the weight is taken off (a
 zero message) before the setpoints change again. :func:`resolve_totals` turns the command
@@ -28,8 +28,8 @@ import numpy as np
 
 from tdcr_model.design import RobotDesign
 
-from .analysis import PAPER_WEIGHTS_G, weight_force_n
-from .planner import MARGIN, StiffnessCurve, stiffness_curve
+from ..planner import MARGIN, StiffnessCurve, stiffness_curve
+from .stiffness import PAPER_WEIGHTS_G, weight_force_n
 
 __all__ = ["DEFAULT_DIRECTION_RAD", "DEFAULT_THETA_D", "DEFAULT_TOTALS", "MIN_MARGIN_N",
            "Configure", "ExperimentPlan", "Load", "Straight", "Unload", "experiment_steps",

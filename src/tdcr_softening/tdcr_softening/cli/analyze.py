@@ -16,43 +16,36 @@ errors against the model. Bad input exits with code 2 and a one-line message.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from tdcr_model.argtypes import nonnegative as _nonneg
-from tdcr_model.argtypes import positive as _positive
+from tdcr_model.cli_support import (
+    ArgumentParser,
+    UsageError,
+    nonnegative,
+    positive,
+    run_subcommand,
+)
 from tdcr_model.design import PRESETS, preset
 from tdcr_model.shape import extract_backbone, load_point_cloud, shape_errors
 from tdcr_model.statics import forward_statics
 
-from .experiment_analysis import (
+from ..bag import RecordingError
+from ..experiment.data import (
     DEFAULT_NAMESPACE,
-    SETTLE_S,
-    TENSION_TOL_N,
-    WINDOW_S,
     ExperimentTopics,
-    analyse_stiffness,
-    analyse_tracking,
     design_from_parameters,
     read_experiment,
     read_point_clouds,
 )
-from .recording import RecordingError
+from ..experiment.segments import SETTLE_S, WINDOW_S
+from ..experiment.stiffness import TENSION_TOL_N, analyse_stiffness
+from ..experiment.tracking import analyse_tracking
 
 PROG = "tdcr_analyze"
-
-
-class UsageError(Exception):
-    """A bad command-line argument or input (exit code 2)."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str):
-        raise UsageError(message)
 
 
 def _add_topics(p: argparse.ArgumentParser) -> None:
@@ -71,19 +64,19 @@ def _topics(args) -> ExperimentTopics:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog=PROG, description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = ArgumentParser(prog=PROG, description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
     s = sub.add_parser("stiffness", help="stiffness experiment: K per total tension (Fig. 18)")
     s.add_argument("bag", help="rosbag2 folder (MCAP or sqlite3)")
     s.add_argument("--design", choices=sorted(PRESETS),
                    help="design preset for the model comparison (default: the bag's "
                         "parameter snapshot)")
     s.add_argument("--no-model", action="store_true", help="skip the model comparison")
-    s.add_argument("--window-s", type=_positive, default=WINDOW_S,
+    s.add_argument("--window-s", type=positive, default=WINDOW_S,
                    help=f"settled window averaged per load segment (s, default {WINDOW_S})")
-    s.add_argument("--settle-s", type=_nonneg, default=SETTLE_S,
+    s.add_argument("--settle-s", type=nonnegative, default=SETTLE_S,
                    help=f"time before the window a segment needs (s, default {SETTLE_S})")
-    s.add_argument("--tension-tol", type=_nonneg, default=TENSION_TOL_N,
+    s.add_argument("--tension-tol", type=nonnegative, default=TENSION_TOL_N,
                    help=f"total tensions grouped within this (N, default {TENSION_TOL_N})")
     s.add_argument("--json", action="store_true", help="print one JSON object")
     s.add_argument("--plot", metavar="PNG", help="write the displacement-force figure")
@@ -101,11 +94,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--index", type=int, default=-1,
                    help="which cloud of the topic (default -1: the last)")
     b.add_argument("--nodes", type=int, required=True, help="number of backbone nodes N")
-    b.add_argument("--length-m", type=_positive,
+    b.add_argument("--length-m", type=positive,
                    help="backbone length (m); default: the design's")
     b.add_argument("--design", choices=sorted(PRESETS),
                    help="design preset (default: the bag's parameter snapshot)")
-    b.add_argument("--tensions", type=_nonneg, nargs=2, metavar=("T1", "T2"),
+    b.add_argument("--tensions", type=nonnegative, nargs=2, metavar=("T1", "T2"),
                    help="known tensions (N): also the shape errors against the model")
     b.add_argument("--json", action="store_true")
     return parser
@@ -120,7 +113,7 @@ def _stiffness(args, out: list[str]) -> dict:
     result = analyse_stiffness(data, args.design, args.window_s, args.settle_s,
                                args.tension_tol, compare_model=not args.no_model)
     if args.plot:
-        from .experiment_plots import plot_stiffness
+        from ..experiment.plots import plot_stiffness
 
         plot_stiffness(result, args.plot, title=Path(args.bag).name)
     out.extend(stiffness_table(result))
@@ -161,7 +154,7 @@ def _tracking(args, out: list[str]) -> dict:
                            require=("tension_setpoints", "tendon_tensions"))
     result = analyse_tracking(data)
     if args.plot:
-        from .experiment_plots import plot_tracking
+        from ..experiment.plots import plot_tracking
 
         plot_tracking(result, args.plot, title=Path(args.bag).name)
     out.append(f"{'tendon':>9} {'setpoints':>9} {'samples':>8} {'mean err (N)':>12} "
@@ -235,35 +228,10 @@ def _shape(args, out: list[str]) -> dict:
 _COMMANDS = {"stiffness": _stiffness, "tracking": _tracking, "shape": _shape}
 
 
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    return value
-
-
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-        out: list[str] = []
-        data = _COMMANDS[args.command](args, out)
-    except (UsageError, RecordingError, ValueError) as exc:  # ExperimentError is a ValueError
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    if getattr(args, "json", False):
-        print(json.dumps(_jsonable(data)))
-    else:
-        print("\n".join(out))
-    return 0
+    # ExperimentError is a ValueError; a file that is not a bag is a RecordingError
+    return run_subcommand(PROG, build_parser(), _COMMANDS, argv,
+                          usage_errors=(RecordingError, ValueError))
 
 
 if __name__ == "__main__":  # pragma: no cover

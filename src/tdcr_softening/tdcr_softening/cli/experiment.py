@@ -16,7 +16,7 @@ On the simulator the published ``tip_force`` is the load (the simulator applies 
 the operator is prompted ("hang 5 g, press Enter") and the same message is published as the
 record. Everything goes into a rosbag2 folder (default ``runs/stiffness_<time>``, the recorder
 ``tdcr_record``); at the end the bag is closed and analysed
-(:func:`tdcr_softening.experiment_analysis.analyse_stiffness`): measured K per total tension
+(:func:`tdcr_softening.experiment.stiffness.analyse_stiffness`): measured K per total tension
 with its 95 % interval and R^2, the nonlinear model prediction at the same loads with the
 tensions held, the error in %, and the linearised prediction.
 
@@ -26,7 +26,7 @@ started are stopped; exit code 130. Exit code 1 when the experiment could not ru
 controller is not running, the softening node rejected a command: its message is printed, a
 configuration did not settle), 2 for a bad argument.
 
-The process list is the one of ``tdcr_rig`` (:mod:`tdcr_softening.bringup`); the processes are
+The graph is the one of ``tdcr_rig`` (:func:`tdcr_model.graph.rig_graph`); the processes are
 started in their own session, so a Ctrl-C in the terminal reaches only this script, which then
 stops them in order (motors first, the recorder last).
 """
@@ -39,35 +39,26 @@ import math
 import os
 import select
 import signal
-import subprocess
 import sys
 import time
-from collections import deque
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import rclpy
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.srv import GetParameters
 from rclpy.parameter import parameter_value_to_python
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-from std_srvs.srv import SetBool, Trigger
 
-from tdcr_model.argtypes import finite as _finite
-from tdcr_model.argtypes import nonnegative as _nonneg
-from tdcr_model.argtypes import positive as _positive
-from tdcr_model.argtypes import positive_integer as _trials
+from tdcr_model.cli_support import finite, nonnegative, positive, positive_integer
 from tdcr_model.design import PRESETS, RobotDesign
+from tdcr_model.graph import NAMESPACE, NODES, rig_graph
+from tdcr_model.ros_params import DESIGN_PREFIX, design_parameter_names
 from tdcr_model.stability import euler_critical_tension
-from tdcr_msgs_py.msg import SofteningCommand, SofteningState
+from tdcr_msgs_py.msg import SofteningCommand
 from tdcr_msgs_py.srv import SetSofteningCommand
 
-from .. import bringup
-from ..analysis import PAPER_WEIGHTS_G
-from ..stiffness_protocol import (
+from ..experiment.protocol import (
     DEFAULT_DIRECTION_RAD,
     DEFAULT_THETA_D,
     DEFAULT_TOTALS,
@@ -81,12 +72,12 @@ from ..stiffness_protocol import (
     experiment_steps,
     feasible_curve,
     resolve_totals,
-    tip_drift_m,
-    tracking_settled,
 )
+from ..experiment.stiffness import PAPER_WEIGHTS_G
+from .graph import MODE_RUNNING, GraphClient, GraphError, GraphProcesses, interrupt_on_sigterm
 
 PROG = "tdcr_experiment"
-NS = "/tdcr"
+NS = f"/{NAMESPACE}"
 FRAME_ID = "tdcr_base"
 #: Extra time a load is held beyond settle + window (s), so receive-time jitter at the
 #: recorder never makes a segment shorter than the analysis needs.
@@ -107,28 +98,14 @@ HOLD_TOL_N = 0.01
 #: wanders with the tensions' noise (0.3-1.4 mm standard deviation over a 1 s window at 17 N
 #: on the simulator): 0.3 mm held loads there for up to 17 s, 0.5 mm is above that noise.
 DRIFT_TOL_M = 5e-4
-#: Tip positions kept (20 Hz: 10 s).
-TIP_HISTORY = 200
-#: Readings kept for the tracking check (100 Hz tensions: 10 s).
-MEASURED_HISTORY = 1000
-DESIGN_FIELDS = ("length_m", "num_disks", "hole_distance_m", "youngs_modulus_pa",
-                 "second_moment_m4", "friction_coefficient")
+#: The experiment runs friction off (as tdcr_rig's demo).
+FRICTION_OFF = {"design.friction_coefficient": 0.0}
+#: The recorder's name when attached to a graph (which may have a recorder of its own).
+ATTACHED_RECORDER = "stiffness_recorder"
 
 
 class ExperimentAbortError(Exception):
     """The experiment cannot go on (exit code 1); the message says why."""
-
-
-@dataclass
-class _Live:
-    """What the script's node has seen (monotonic times, s)."""
-
-    setpoint: tuple[float, float] | None = None
-    measured: deque = field(default_factory=lambda: deque(maxlen=MEASURED_HISTORY))
-    tip: tuple[float, float] | None = None
-    tips: deque = field(default_factory=lambda: deque(maxlen=TIP_HISTORY))
-    state: SofteningState | None = None
-    controller_mode: float | None = None
 
 
 def _say(*parts, **kw) -> None:
@@ -136,107 +113,32 @@ def _say(*parts, **kw) -> None:
 
 
 # ---------------------------------------------------------------------------- processes
-def _processes(args) -> list[tuple[str, list[str]]]:
-    """The processes to start: tdcr_rig's graph (simulator or driver, controller, model,
-    softening node, recorder) or, with --attach, the recorder alone."""
-    ros = ["--ros-args", "--log-level", "warn"]
-    # the recorder under its own name when attached (the graph may have one already)
-    rec_name = "stiffness_recorder" if args.attach else "recorder"
-    recorder = ("recorder", ["tdcr_record", "-o", str(args.bag), *ros,
-                             "-r", f"__node:={rec_name}"])
+def _graph(args) -> list:
+    """The nodes to start: tdcr_rig's graph (simulator or driver, controller, model,
+    softening node, recorder) or, with --attach, the recorder alone (under its own name)."""
+    recorder = {"output": str(args.bag)}
     if args.attach:
-        return [recorder]
-    hw = (["driver_node", *ros, "-p", f"port:={args.port}"] if args.rig
-          else ["simulator_node", *ros, "-p", "design.friction_coefficient:=0.0",
-                "-p", f"seed:={args.seed}"])
-    # the one stability limit of tdcr_rig: the same file for the controller and the softening
-    limit = ["--params-file", str(bringup.config_file("stability_limit.yaml"))]
-    return [("hardware", hw),
-            ("controller", ["tension_controller", *ros, *limit]),
-            ("model", ["model_node", *ros, "-p", "design.friction_coefficient:=0.0"]),
-            ("softening", ["softening_node", *ros, *limit,
-                           "-p", "design.friction_coefficient:=0.0",
-                           "-p", f"ramp_rate_n_per_s:={args.ramp_rate}"]),
-            recorder]
-
-
-def _start(procs, log_dir: Path):
-    """Start each process in its own session (a terminal's Ctrl-C reaches only this script,
-    which stops them in order); the logs go to ``log_dir``."""
-    running = []
-    try:
-        for name, cmd in procs:
-            exe = bringup.find_executable(cmd[0])
-            if exe is None:
-                raise ExperimentAbortError(f"cannot find the executable {cmd[0]}")
-            log = open(log_dir / f"{name}.log", "w")  # closed in bringup._stop
-            running.append((name, subprocess.Popen([str(exe), *cmd[1:]], stdout=log,
-                                                   stderr=subprocess.STDOUT,
-                                                   start_new_session=True), log))
-    except BaseException:
-        bringup._stop(running)
-        raise
-    return running
-
-
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+        return [NODES["recorder"].renamed(ATTACHED_RECORDER).with_parameter_map(recorder)]
+    hardware = {"port": args.port} if args.rig else {**FRICTION_OFF, "seed": args.seed}
+    return rig_graph("driver" if args.rig else "simulator", parameters={
+        "hardware": hardware, "controller": FRICTION_OFF, "model": FRICTION_OFF,
+        "softening": {**FRICTION_OFF, "ramp_rate_n_per_s": args.ramp_rate},
+        "recorder": recorder})
 
 
 # ---------------------------------------------------------------------------- the script's node
-class _Session:
-    """The script's node: publishers, subscriptions, service clients, and waiting with spin."""
+class _Session(GraphClient):
+    """The script's node: the graph client plus the tip force and the softening node's
+    parameters."""
 
     def __init__(self, args):
+        super().__init__("stiffness_experiment", namespace=NS)
         self.args = args
-        self.node = rclpy.create_node("stiffness_experiment", namespace=NS)
-        self.ex = rclpy.executors.SingleThreadedExecutor()
-        self.ex.add_node(self.node)
-        self.live = _Live()
-        reliable = QoSProfile(depth=50)
-        n = self.node
-        self.pub_force = n.create_publisher(WrenchStamped, f"{NS}/tip_force", QoSProfile(depth=10))
-        n.create_subscription(JointState, f"{NS}/tendon_tensions", self._on_tensions,
-                              qos_profile_sensor_data)
-        n.create_subscription(JointState, f"{NS}/tension_setpoints", self._on_setpoints,
-                              reliable)
-        n.create_subscription(PoseStamped, f"{NS}/measured_tip", self._on_tip, reliable)
-        n.create_subscription(SofteningState, f"{NS}/softening/state",
-                              lambda m: setattr(self.live, "state", m), reliable)
-        n.create_subscription(Float64MultiArray, f"{NS}/tension_controller/state",
-                              lambda m: setattr(self.live, "controller_mode", m.data[1]),
-                              reliable)
-        self.enable = n.create_client(SetBool, f"{NS}/tension_controller/enable")
-        self.estop = n.create_client(Trigger, f"{NS}/tension_controller/emergency_stop")
-        self.command = n.create_client(SetSofteningCommand, f"{NS}/softening/set_command")
-        self.softening_params = n.create_client(GetParameters,
-                                                f"{NS}/softening/get_parameters")
+        self.pub_force = self.node.create_publisher(WrenchStamped, f"{NS}/tip_force",
+                                                    QoSProfile(depth=10))
+        self.softening_params = self.node.create_client(GetParameters,
+                                                        f"{NS}/softening/get_parameters")
         self.force = (0.0, 0.0)
-
-    def _on_tensions(self, m: JointState) -> None:
-        if len(m.effort) >= 2:
-            self.live.measured.append((time.monotonic(), float(m.effort[0]),
-                                       float(m.effort[1])))
-
-    def _on_setpoints(self, m: JointState) -> None:
-        names = list(m.name)
-        if "tendon_1" in names and "tendon_2" in names:
-            e = [m.effort[names.index("tendon_1")], m.effort[names.index("tendon_2")]]
-        else:
-            e = list(m.effort[:2])
-        self.live.setpoint = (float(e[0]), float(e[1]))
-
-    def _on_tip(self, m: PoseStamped) -> None:
-        self.live.tip = (m.pose.position.x, m.pose.position.y)
-        self.live.tips.append((time.monotonic(), *self.live.tip))
-
-    def spin_for(self, seconds: float) -> None:
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=min(0.02, max(0.0, end - time.monotonic())))
-
-    def call(self, client, request, timeout: float = 30.0):
-        return bringup._call(self.node, self.ex, client, request, timeout=timeout)
 
     def publish_force(self, force: tuple[float, float]) -> None:
         msg = WrenchStamped()
@@ -246,20 +148,9 @@ class _Session:
         self.pub_force.publish(msg)
         self.force = (float(force[0]), float(force[1]))
 
-    def tracking(self, target, window_s: float = TRACK_WINDOW_S, tol_n: float | None = None,
-                 ) -> bool:
-        m = list(self.live.measured)
-        if not m:
-            return False
-        return tracking_settled([s[0] for s in m], [s[1:] for s in m], target,
-                                time.monotonic(), window_s,
-                                self.args.track_tol if tol_n is None else tol_n)
-
-    def tip_drift(self, window_s: float) -> float:
-        p = list(self.live.tips)
-        if not p:
-            return math.nan
-        return tip_drift_m([s[0] for s in p], [s[1:] for s in p], time.monotonic(), window_s)
+    def settled(self, target, window_s: float = TRACK_WINDOW_S, tol_n: float | None = None,
+                ) -> bool:
+        return self.tracking(target, window_s, self.args.track_tol if tol_n is None else tol_n)
 
     def recorder_ready(self, recorder: str, topics, timeout_s: float) -> list[str]:
         """Wait until the recorder subscribes to every topic; the topics it has not."""
@@ -276,15 +167,16 @@ class _Session:
         """The softening node's design, stability margin and friction sign (what it plans
         with), read through its parameter service; the margin in force is the one its state
         reports (the controller's, which the node follows) once a state has arrived."""
-        names = [f"design.{f}" for f in DESIGN_FIELDS] + ["limits.critical_margin",
-                                                           "allow_beyond_critical", "friction"]
+        names = [*design_parameter_names(), "limits.critical_margin", "allow_beyond_critical",
+                 "friction"]
         res = self.call(self.softening_params, GetParameters.Request(names=names), 15.0)
         if res is None or len(res.values) != len(names):
             raise ExperimentAbortError(f"the softening node ({NS}/softening) did not answer "
-                                  "get_parameters: is it running?")
+                                       "get_parameters: is it running?")
         values = dict(zip(names, (parameter_value_to_python(v) for v in res.values),
                           strict=True))
-        design = RobotDesign(**{f: values[f"design.{f}"] for f in DESIGN_FIELDS})
+        design = RobotDesign.from_mapping({n[len(DESIGN_PREFIX):]: v for n, v in values.items()
+                                           if n.startswith(DESIGN_PREFIX)})
         margin = float(values["limits.critical_margin"])
         state = self.live.state
         if state is not None and state.total_tension_limit > 0:
@@ -292,10 +184,6 @@ class _Session:
         if values["allow_beyond_critical"]:
             margin = 1.5
         return design, margin, str(values["friction"])
-
-    def close(self) -> None:
-        self.ex.shutdown()
-        self.node.destroy_node()
 
 
 # ---------------------------------------------------------------------------- the steps
@@ -322,7 +210,7 @@ class _Runner:
 
     def _check_controller(self, what: str) -> None:
         mode = self.s.live.controller_mode
-        if mode is not None and mode != bringup.MODE_RUNNING:
+        if mode is not None and mode != MODE_RUNNING:
             raise ExperimentAbortError(f"{what}: the tension controller left RUNNING (mode "
                                        f"{mode:g}); see its log")
 
@@ -344,7 +232,7 @@ class _Runner:
             sp = self.s.live.setpoint
             arrived = sp is not None and max(abs(a - b) for a, b in
                                              zip(sp, target, strict=True)) < 1e-6
-            if arrived and self.s.tracking(target):
+            if arrived and self.s.settled(target):
                 break
             if time.monotonic() - t_cmd > self.args.timeout:
                 raise ExperimentAbortError(f"{what}: not settled within {self.args.timeout:g} s "
@@ -362,7 +250,7 @@ class _Runner:
         while True:
             self._check_controller("under load")
             drift = self.s.tip_drift(self.plan.window_s)
-            if (self.s.tracking(target, self.plan.window_s, self.args.hold_tol)
+            if (self.s.settled(target, self.plan.window_s, self.args.hold_tol)
                     and drift < self.args.drift_tol * 1e-3):
                 break
             if time.monotonic() - t_start > self.args.timeout:
@@ -405,9 +293,12 @@ class _Runner:
 
 # ---------------------------------------------------------------------------- main
 def _report(args) -> int:
-    from ..analyze_cli import _jsonable, stiffness_table
-    from ..experiment_analysis import ExperimentError, analyse_stiffness, read_experiment
-    from ..recording import RecordingError
+    from tdcr_model.cli_support import jsonable
+
+    from ..bag import RecordingError
+    from ..experiment.data import ExperimentError, read_experiment
+    from ..experiment.stiffness import analyse_stiffness
+    from .analyze import stiffness_table
 
     try:
         data = read_experiment(args.bag)
@@ -420,12 +311,12 @@ def _report(args) -> int:
                      "K_pred: nonlinear model, same loads, tensions held; K_lin: linearised)",
                      *stiffness_table(result)]), flush=True)
     if args.plot:
-        from ..experiment_plots import plot_stiffness
+        from ..experiment.plots import plot_stiffness
 
         plot_stiffness(result, args.plot, title=f"theta_d = {args.theta:.4f} rad")
         _say(f"wrote {args.plot}")
     if args.json:
-        text = json.dumps(_jsonable({"settings": _settings(args), **result.as_dict()}))
+        text = json.dumps(jsonable({"settings": _settings(args), **result.as_dict()}))
         if args.json == "-":
             print(text)
         else:
@@ -445,14 +336,16 @@ def run(args) -> int:
     log_dir = Path(args.logs)
     log_dir.mkdir(parents=True, exist_ok=True)
     args.bag.parent.mkdir(parents=True, exist_ok=True)
-    old_term = signal.signal(signal.SIGTERM, _interrupt)
-    running, session, interrupted, code = [], None, False, 1
-    released = False
+    old_term = interrupt_on_sigterm()
+    processes, session, interrupted, code = None, None, False, 1
     try:
         # the context stays valid on Ctrl-C (rclpy's handler would shut it down first), so
         # the tip force and the emergency stop still reach the graph
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        running = _start(_processes(args), log_dir)
+        try:
+            processes = GraphProcesses(_graph(args), log_dir)
+        except GraphError as exc:
+            raise ExperimentAbortError(str(exc)) from None
         session = _Session(args)
         where = "rig (driver)" if args.rig else "simulator"
         _say(f"{'attached to the running graph' if args.attach else where + ' graph started'}"
@@ -460,11 +353,8 @@ def run(args) -> int:
         if not session.enable.wait_for_service(timeout_sec=60.0):
             raise ExperimentAbortError("the tension controller did not come up "
                                   f"({NS}/tension_controller/enable)")
-        if args.attach:
-            ok = _attached_controller_running(session)
-        else:
-            ok = bringup._controller_running(session.node, session.ex, session.enable,
-                                             session.live)
+        ok = (session.controller_already_running() if args.attach
+              else session.controller_running())
         if not ok and args.attach:
             raise ExperimentAbortError("the tension controller is not RUNNING (mode "
                                   f"{session.live.controller_mode}): enable it "
@@ -484,7 +374,7 @@ def run(args) -> int:
                               trials=args.trials, settle_s=args.settle, window_s=args.window,
                               straight_total_n=args.straight_tension,
                               straight_hold_s=args.straight_hold)
-        rec = "stiffness_recorder" if args.attach else "recorder"
+        rec = ATTACHED_RECORDER if args.attach else NODES["recorder"].name
         missing = session.recorder_ready(rec, [f"{NS}/{t}" for t in (
             "tip_force", "measured_tip", "tension_setpoints")], timeout_s=30.0)
         if missing:
@@ -507,21 +397,21 @@ def run(args) -> int:
     finally:
         if session is not None:
             try:
-                if session.force != (0.0, 0.0) or interrupted:
+                loaded = session.force != (0.0, 0.0)
+                if loaded or interrupted:
                     session.publish_force((0.0, 0.0))  # the tip force released
-                    if args.rig and session.force != (0.0, 0.0):
+                    if args.rig and loaded:
                         _say("take the weight off the tip", file=sys.stderr)
                 if not args.attach or interrupted or code != 0:
-                    res = session.call(session.estop, Trigger.Request(), timeout=5.0)
-                    released = res is not None and res.success
-                    _say("motors released (emergency stop)" if released else
+                    _say("motors released (emergency stop)" if session.emergency_stop() else
                          "the emergency stop was not answered", file=sys.stderr)
                 session.spin_for(0.3)  # the last messages reach the recorder
             except KeyboardInterrupt:
                 pass
             session.close()
         rclpy.try_shutdown()
-        bringup._stop(running)  # the recorder closes the bag
+        if processes is not None:
+            processes.stop()  # the recorder closes the bag
         signal.signal(signal.SIGTERM, old_term)
     if interrupted:
         _say(f"bag {args.bag} closed (analyse it: tdcr_analyze stiffness {args.bag})",
@@ -530,16 +420,6 @@ def run(args) -> int:
     if code != 0:
         return code
     return _report(args)
-
-
-def _attached_controller_running(session: _Session, timeout_s: float = 5.0) -> bool:
-    """Attached to a graph: the controller must already be RUNNING (its state topic)."""
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        session.spin_for(0.05)
-        if session.live.controller_mode == bringup.MODE_RUNNING:
-            return True
-    return False
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -556,43 +436,43 @@ def build_parser() -> argparse.ArgumentParser:
                    help="use the graph already running (start only a recorder)")
     g.add_argument("--seed", type=int, default=0, help="simulator sensor-noise seed")
     e = s.add_argument_group("experiment")
-    e.add_argument("--theta", type=_finite, default=DEFAULT_THETA_D,
+    e.add_argument("--theta", type=finite, default=DEFAULT_THETA_D,
                    help="tip angle theta_d (rad, default -pi/4)")
     e.add_argument("--tensions", nargs="+", default=list(DEFAULT_TOTALS), metavar="T",
                    help="total tensions (N): numbers, 'min' (the minimum feasible at theta_d "
                         "+ --min-margin) or 'min+X' (default: min 13 17)")
-    e.add_argument("--min-margin", type=_nonneg, default=MIN_MARGIN_N,
+    e.add_argument("--min-margin", type=nonnegative, default=MIN_MARGIN_N,
                    help=f"added to the minimum feasible total tension (N, default "
                         f"{MIN_MARGIN_N})")
-    e.add_argument("--weights", type=_positive, nargs="+", default=list(PAPER_WEIGHTS_G),
+    e.add_argument("--weights", type=positive, nargs="+", default=list(PAPER_WEIGHTS_G),
                    metavar="G", help="masses hung at the tip (g, default 2 5 7 10 12 15)")
-    e.add_argument("--direction", type=_finite, default=DEFAULT_DIRECTION_RAD,
+    e.add_argument("--direction", type=finite, default=DEFAULT_DIRECTION_RAD,
                    help="direction of the weights' pull in tdcr_base (rad, default -pi/2 = "
                         "-y0)")
-    e.add_argument("--trials", type=_trials, default=3,
+    e.add_argument("--trials", type=positive_integer, default=3,
                    help="repetitions per total tension (default 3)")
-    e.add_argument("--settle", type=_nonneg, default=2.0,
+    e.add_argument("--settle", type=nonnegative, default=2.0,
                    help="settling time after each load change (s, default 2)")
-    e.add_argument("--window", type=_positive, default=2.0,
+    e.add_argument("--window", type=positive, default=2.0,
                    help="measurement window averaged per load (s, default 2)")
-    e.add_argument("--straight-tension", type=_nonneg, default=STRAIGHT_TOTAL_N,
+    e.add_argument("--straight-tension", type=nonnegative, default=STRAIGHT_TOTAL_N,
                    help=f"total tension of the straight robot between repetitions (N, "
                         f"default {STRAIGHT_TOTAL_N})")
-    e.add_argument("--straight-hold", type=_nonneg, default=1.0,
+    e.add_argument("--straight-hold", type=nonnegative, default=1.0,
                    help="time held straight between repetitions (s, default 1)")
-    e.add_argument("--ramp-rate", type=_positive, default=5.0,
+    e.add_argument("--ramp-rate", type=positive, default=5.0,
                    help="softening node's setpoint ramp rate when the script starts the "
                         "graph (N/s per tendon, default 5)")
-    e.add_argument("--track-tol", type=_positive, default=TRACK_TOL_N,
+    e.add_argument("--track-tol", type=positive, default=TRACK_TOL_N,
                    help="a configuration or a load has settled when the mean measured "
                         f"tensions are this close to the setpoints (N, default {TRACK_TOL_N})")
-    e.add_argument("--hold-tol", type=_positive, default=HOLD_TOL_N,
+    e.add_argument("--hold-tol", type=positive, default=HOLD_TOL_N,
                    help="a load is held beyond settle + window until the mean measured "
                         f"tensions over the window are this close (N, default {HOLD_TOL_N})")
-    e.add_argument("--drift-tol", type=_positive, default=DRIFT_TOL_M * 1e3,
+    e.add_argument("--drift-tol", type=positive, default=DRIFT_TOL_M * 1e3,
                    help="... and until the tip moves less than this within the window (mm, "
                         f"default {DRIFT_TOL_M * 1e3:g})")
-    e.add_argument("--timeout", type=_positive, default=40.0,
+    e.add_argument("--timeout", type=positive, default=40.0,
                    help="time allowed for a configuration to settle (s, default 40)")
     o = s.add_argument_group("output")
     o.add_argument("--bag", default=None,

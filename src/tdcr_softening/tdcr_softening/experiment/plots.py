@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .experiment_analysis import StiffnessExperiment, TrackingAnalysis
+from .stiffness import StiffnessExperiment
+from .tracking import TrackingAnalysis
 
 __all__ = ["StiffnessCurve", "TrackingCurve", "plot_stiffness", "plot_tracking"]
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import array
-import importlib
 import json
 import math
 import sys
@@ -24,26 +23,15 @@ import rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-NAMESPACE = "/tdcr"
+from tdcr_model.cli_support import ArgumentParser, UsageError
+from tdcr_model.graph import NAMESPACE as GRAPH_NAMESPACE
+from tdcr_model.ros_convert import message_class
 
-
-class UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
+NAMESPACE = f"/{GRAPH_NAMESPACE}"
 
 
 def resolve(name: str) -> str:
     return name if name.startswith("/") else f"{NAMESPACE}/{name}"
-
-
-def import_type(type_name: str):
-    """``pkg/msg/Type`` or ``pkg/srv/Type`` -> the Python class."""
-    pkg, kind, cls = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{kind}"), cls)
 
 
 def to_plain(msg):
@@ -107,14 +95,18 @@ def _wait_for(node: Node, predicate, timeout: float):
     return None
 
 
-def _topic_type(node: Node, topic: str, timeout: float) -> str | None:
+def _type_of(listing, name: str, node: Node, timeout: float) -> str | None:
+    """The type of a topic or service ``name`` in ``listing()`` (the graph's names and types),
+    waiting up to ``timeout`` s for it to appear."""
+
     def find():
-        for name, types in node.get_topic_names_and_types():
-            if name == topic and types:
-                return types[0]
-        return None
+        return next((types[0] for n, types in listing() if n == name and types), None)
 
     return _wait_for(node, find, timeout)
+
+
+def _topic_type(node: Node, topic: str, timeout: float) -> str | None:
+    return _type_of(node.get_topic_names_and_types, topic, node, timeout)
 
 
 def _qos_for(node: Node, topic: str) -> QoSProfile:
@@ -130,7 +122,7 @@ def cmd_echo(node: Node, args) -> int:
     if type_name is None:
         print(f"tdcr echo: no publisher of {topic} within {args.timeout:g} s", file=sys.stderr)
         return 1
-    cls = import_type(type_name)
+    cls = message_class(type_name)
     got = []
     node.create_subscription(cls, topic, got.append, _qos_for(node, topic))
     printed = 0
@@ -147,20 +139,14 @@ def cmd_echo(node: Node, args) -> int:
 
 
 def _service_type(node: Node, service: str, timeout: float) -> str | None:
-    def find():
-        for name, types in node.get_service_names_and_types():
-            if name == service and types:
-                return types[0]
-        return None
-
-    return _wait_for(node, find, timeout)
+    return _type_of(node.get_service_names_and_types, service, node, timeout)
 
 
 def call_service(node: Node, service: str, fields: dict, timeout: float):
     type_name = _service_type(node, service, timeout)
     if type_name is None:
         return None, f"no service {service} within {timeout:g} s"
-    cls = import_type(type_name)
+    cls = message_class(type_name)
     client = node.create_client(cls, service)
     if not client.wait_for_service(timeout_sec=timeout):
         return None, f"service {service} not ready"
@@ -250,7 +236,7 @@ def cmd_status(node: Node, args) -> int:
             if name in stamps:
                 continue
             try:
-                cls = import_type(type_name)
+                cls = message_class(type_name)
             except (ImportError, AttributeError, ValueError):
                 continue
             stamps[name] = []
@@ -297,8 +283,8 @@ def cmd_status(node: Node, args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="tdcr", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = ArgumentParser(prog="tdcr", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, parser_class=ArgumentParser)
     e = sub.add_parser("echo", help="print messages of a topic")
     e.add_argument("topic")
     e.add_argument("--count", type=int, default=1)
