@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from .stiffness import StiffnessExperiment
-from .tracking import TrackingAnalysis
+from .tracking import TendonTracking, TrackingAnalysis
 
-__all__ = ["StiffnessCurve", "TrackingCurve", "plot_stiffness", "plot_tracking"]
+__all__ = ["StiffnessFigureCurve", "plot_stiffness", "plot_tracking"]
 
 
 def _pyplot():
@@ -28,7 +28,7 @@ def _pyplot():
 
 
 @dataclass(frozen=True)
-class StiffnessCurve:
+class StiffnessFigureCurve:
     """The data of one total tension in the Fig. 18-like plot (displacements in m, offset of
     the fit removed): per weight ``forces_n``, ``mean_m``, ``min_m``, ``max_m``; the fitted
     line at ``line_forces_n`` -> ``fit_m`` and the model's line -> ``model_m`` (nan without
@@ -45,7 +45,7 @@ class StiffnessCurve:
 
 
 def plot_stiffness(result: StiffnessExperiment, path, title: str | None = None,
-                   ) -> list[StiffnessCurve]:
+                   ) -> list[StiffnessFigureCurve]:
     """Displacement along the force vs force per total tension: mean points, min/max band
     over the trials, fitted line and model (nonlinear prediction) line, all with the
     measured fit's offset removed as in the paper. Groups without a fit are left out."""
@@ -76,7 +76,7 @@ def plot_stiffness(result: StiffnessExperiment, path, title: str | None = None,
         if np.all(np.isfinite(model_line)):
             ax.plot(line_f, model_line * 1e3, "--", color=c,
                     label=f"model: K = {pred.stiffness_n_per_m:.3g} N/m")
-        curves.append(StiffnessCurve(g.total_tension_n, f, mean, lo, hi, line_f, fit_line,
+        curves.append(StiffnessFigureCurve(g.total_tension_n, f, mean, lo, hi, line_f, fit_line,
                                      model_line))
     ax.set_xlabel("tip force $F_e$ (N)")
     ax.set_ylabel("displacement along the force (mm)")
@@ -91,20 +91,10 @@ def plot_stiffness(result: StiffnessExperiment, path, title: str | None = None,
     return curves
 
 
-@dataclass(frozen=True)
-class TrackingCurve:
-    """Setpoint and measured tension (N) of one tendon against time (s)."""
-
-    name: str
-    setpoint_t_s: np.ndarray
-    setpoint_n: np.ndarray
-    measured_t_s: np.ndarray
-    measured_n: np.ndarray
-
-
 def plot_tracking(result: TrackingAnalysis, path, title: str | None = None,
-                  ) -> list[TrackingCurve]:
-    """Setpoint (steps) and measured tension per tendon against time, one panel each."""
+                  ) -> list[TendonTracking]:
+    """Setpoint (steps) and measured tension per tendon against time, one panel each; the
+    data drawn is the analysis' own (one :class:`TendonTracking` per panel)."""
     plt = _pyplot()
     fig, axes = plt.subplots(len(result.tendons), 1, figsize=(7.0, 2.6 * len(result.tendons)),
                              sharex=True, squeeze=False)
@@ -122,8 +112,7 @@ def plot_tracking(result: TrackingAnalysis, path, title: str | None = None,
         ax.set_ylabel("tension (N)")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small", loc="best")
-        curves.append(TrackingCurve(td.name, td.setpoint_t_s, td.setpoint_n, td.measured_t_s,
-                                    td.measured_n))
+        curves.append(td)
     axes[-1, 0].set_xlabel("time since the bag start (s)")
     if title:
         fig.suptitle(title)
