@@ -7,8 +7,9 @@ bends the robot towards +x0 (theta(L) < 0); the tip force is the force applied t
 f_e = F_e [cos phi, sin phi], phi = -pi/2 compressive.
 
 Modules: ``design`` (RobotDesign, presets), ``rod`` (subsegment integration), ``shooting``
-(residual and exact Jacobian), ``statics`` (forward/inverse statics), ``stability``
-(eqs. (9)-(11)), ``critical`` (T_BP), ``stiffness`` (Sec. V.A), ``cli`` (``tdcr-model``).
+(residual and exact Jacobian), ``newton`` (Newton solver, load ramp), ``statics``
+(forward/inverse statics), ``stability`` (eqs. (9)-(11)), ``critical`` (T_BP), ``stiffness``
+(Sec. V.A), ``cli`` (``tdcr-model``).
 """
 
 __version__ = "0.1.0"

@@ -7,8 +7,8 @@ costs a Python round trip per Newton iteration; here the whole batch runs in one
 (:func:`tdcr_model.shooting.residual_jacobian` with ``first = 0``, ``s0 = 0`` and the base pose,
 exactly like ``statics._eval``).
 
-The iteration is the one of ``statics._newton``: full Newton steps on the residual whose
-curvature rows are scaled by EI/ell (``statics._row_scale``), backtracking (step halved up to
+The iteration is the one of :func:`tdcr_model.newton.newton`: full Newton steps on the residual
+whose curvature rows are scaled by EI/ell (``statics._row_scale``), backtracking (step halved up to
 ``LINE_SEARCH_STEPS - 1`` times) until the scaled infinity norm decreases, convergence when
 that norm is at most ``RESIDUAL_TOL * max(1, T1 + T2 + |F_e|)``. It is bounded in iterations
 and never raises for a bad guess: a non-finite residual, a singular Jacobian, a failed line
@@ -57,8 +57,9 @@ except ImportError:  # pragma: no cover
 #: Newton iterations per guess.
 MAX_ITERATIONS = 40
 #: Step lengths tried per Newton iteration (1, 1/2, ..., 1/128) before the line search gives up.
-#: statics._newton tries 12 (down to 1/2048); 8 found the same configurations in every case
-#: tried (n = 2, 3; several tensions), with fewer converged duplicates, 25-30 % faster.
+#: newton.newton tries newton.LINE_SEARCH_STEPS = 12 (down to 1/2048); 8 found the same
+#: configurations in every case tried (n = 2, 3; several tensions), with fewer converged
+#: duplicates, 25-30 % faster.
 LINE_SEARCH_STEPS = 8
 #: Guesses handed to a thread at a time (dynamic scheduling: guesses differ a lot in cost).
 CHUNK_SIZE = 8

@@ -1,9 +1,10 @@
 """Forward and inverse statics of a planar TDCR by shooting, eqs. (1)-(8).
 
 Frames and signs: see :mod:`tdcr_model.design`. The shooting residual and its exact
-Jacobian live in :mod:`tdcr_model.shooting`; this module adds the Newton solver, the cold-start
-load ramp, result objects, and the public problem interface that continuation builds on
-(:func:`forward_residual`, :func:`inverse_residual`).
+Jacobian live in :mod:`tdcr_model.shooting`, the Newton solver and the load ramp in
+:mod:`tdcr_model.newton`; this module adds the cold-start ramps of the statics, result objects,
+and the public problem interface that continuation builds on (:func:`forward_residual`,
+:func:`inverse_residual`).
 
 Forward statics (eq. (6)): given the tendon tensions T1, T2 >= 0 (N, applied at the base) and the
 tip force, find ``x = [u(s_i^+), n_x(s_i^+), n_y(s_i^+)]_{i=0..n-1}`` with ``g_F(x) = 0``.
@@ -23,6 +24,7 @@ from functools import cached_property
 import numpy as np
 
 from .design import RobotDesign
+from .newton import NewtonOutcome, load_ramp, newton
 from .rod import flow_samples, steps_for
 from .shooting import N_PARAMS, PARAMS, ensure_compiled, residual_jacobian
 
@@ -383,111 +385,6 @@ def straight_state(design: RobotDesign, total_tension: float, axial_compression:
     return x
 
 
-# --------------------------------------------------------------------------- Newton
-@dataclass
-class _NewtonOutcome:
-    y: np.ndarray
-    converged: bool
-    iterations: int
-    residual: float
-    message: str
-    lin: Linearization | None
-    jac_lin: Linearization | None = None
-
-
-def _newton(fun, y0: np.ndarray, scale: np.ndarray, tol: float, max_iter: int,
-            deadline: float, final_jacobian: bool = False) -> _NewtonOutcome:
-    """Newton's method on the scaled residual, damped by backtracking far from the solution.
-
-    When the observed quadratic convergence predicts that the next iterate meets ``tol``, that
-    iterate is evaluated without derivatives (the returned ``jac_lin`` then holds the last
-    Jacobian, one iterate earlier). ``final_jacobian`` re-evaluates it at the solution.
-    """
-    y = y0.copy()
-    lin = fun(y, True)
-    if not np.all(np.isfinite(lin.residual)):
-        return _NewtonOutcome(y, False, 0, math.inf, "residual not finite at the initial guess",
-                              lin, lin)
-    norm = float(np.max(np.abs(lin.residual * scale)))
-    jac_lin, prev_norm, it = lin, math.inf, 0
-    while True:
-        if norm <= tol:
-            if final_jacobian and not lin.has_jacobian:
-                lin = jac_lin = fun(y, True)
-            return _NewtonOutcome(y, True, it, norm, "converged", lin, jac_lin)
-        if it >= max_iter:
-            return _NewtonOutcome(y, False, it, norm, "iteration limit reached", lin, jac_lin)
-        if time.perf_counter() > deadline:
-            return _NewtonOutcome(y, False, it, norm, "time limit reached", lin, jac_lin)
-        if not lin.has_jacobian:
-            lin = jac_lin = fun(y, True)
-        it += 1
-        try:
-            step = np.linalg.solve(lin.jacobian, -lin.residual)
-        except np.linalg.LinAlgError:
-            return _NewtonOutcome(y, False, it - 1, norm, "singular Jacobian", lin, jac_lin)
-        if not np.all(np.isfinite(step)):
-            return _NewtonOutcome(y, False, it - 1, norm, "singular Jacobian", lin, jac_lin)
-        # quadratic model norm_next ~ c norm^2, c from the last contraction
-        c = norm / prev_norm**2 if math.isfinite(prev_norm) and prev_norm > 0 else math.inf
-        last = c * norm * norm < 0.01 * tol
-        alpha = 1.0
-        for _ in range(12):
-            y_try = y + alpha * step
-            lin_try = fun(y_try, not last)
-            norm_try = float(np.max(np.abs(lin_try.residual * scale)))
-            if math.isfinite(norm_try) and (norm_try < norm or norm_try <= tol):
-                break
-            alpha *= 0.5
-            last = False
-        else:
-            return _NewtonOutcome(y, False, it, norm, "line search failed", lin, jac_lin)
-        y, lin, prev_norm, norm = y_try, lin_try, norm, norm_try
-        if lin.has_jacobian:
-            jac_lin = lin
-
-
-def _ramp(fun_at, tangent_at, y_start: np.ndarray, scale: np.ndarray, tol: float,
-          deadline: float, first_step: float) -> _NewtonOutcome:
-    """Natural-parameter continuation lam: 0 -> 1 with a tangent predictor and step control.
-
-    ``fun_at(lam)`` returns the residual function at lam; ``tangent_at(lam, lin)`` returns
-    dy/dlam from the linearization. Intermediate steps use a looser tolerance.
-    """
-    lam, y, step = 0.0, y_start.copy(), first_step
-    total_it = 0
-    lin = fun_at(0.0)(y, True)
-    while True:
-        if time.perf_counter() > deadline:
-            return _NewtonOutcome(y, False, total_it, math.inf, "time limit reached in the load "
-                                  "ramp", lin)
-        target = min(1.0, lam + step)
-        try:
-            dy = tangent_at(lam, lin)
-        except np.linalg.LinAlgError:
-            dy = np.zeros_like(y)
-        if not np.all(np.isfinite(dy)):
-            dy = np.zeros_like(y)
-        guess = y + (target - lam) * dy
-        last = target >= 1.0
-        out = _newton(fun_at(target), guess, scale, tol if last else max(tol, 1e-7), 12,
-                      deadline, final_jacobian=True)
-        total_it += out.iterations
-        if out.converged:
-            lam, y, lin = target, out.y, out.lin
-            if last:
-                out.iterations = total_it
-                return out
-            if out.iterations <= 4:
-                step = min(2.0 * step, 1.0)
-        else:
-            step *= 0.5
-            if step < 1e-4:
-                return _NewtonOutcome(y, False, total_it, out.residual,
-                                      f"load ramp stalled at {lam:.4f} of the load ({out.message})",
-                                      lin)
-
-
 def _predict(prev, design: RobotDesign, signs, dparams: np.ndarray, size: int) -> np.ndarray:
     """Warm start from a previous result, predicted to first order when its linearization
     applies: ``y_prev - J^-1 (dg/dp) dp`` (the tangent of the solution path)."""
@@ -574,22 +471,22 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
                                                       fx - x0.tip_force.vector[0],
                                                       fy - x0.tip_force.vector[1], 0.0, 0.0]),
                          n3)
-        out = _newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
     elif x0 is not None:
-        out = _newton(fun_at(1.0), _check_x(design, x0, n3), scale, tol, MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), _check_x(design, x0, n3), scale, tol, MAX_ITERATIONS, deadline)
     else:
         direction = np.array([t1, t2, fx, fy, 0.0, 0.0])
 
         def tangent_at(lam, lin):
             return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
 
-        out = _ramp(fun_at, tangent_at, np.zeros(n3), scale, tol, deadline,
-                    _first_ramp_step(design, load))
+        out = load_ramp(fun_at, tangent_at, np.zeros(n3), scale, tol, deadline,
+                        _first_ramp_step(design, load))
     return _forward_result(design, (t1, t2), tip_force, signs, out, samples_per_segment,
                            time.perf_counter() - t_start)
 
 
-def _forward_result(design, tensions, tip_force, signs, out: _NewtonOutcome,
+def _forward_result(design, tensions, tip_force, signs, out: NewtonOutcome,
                     samples_per_segment: int, wall: float) -> StaticsResult:
     lin = out.lin
     x = out.y[:3 * design.num_disks].copy()
@@ -670,9 +567,9 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
         guess = _predict(y0, design, signs,
                          np.array([theta_d - y0.theta_d, total_tension - y0.total_tension,
                                    fx - pf[0], fy - pf[1], 0.0, 0.0]), n3 + 2)
-        out = _newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
     elif y0 is not None:
-        out = _newton(fun_at(1.0), _check_x(design, y0, n3 + 2, "y0"), scale, tol,
+        out = newton(fun_at(1.0), _check_x(design, y0, n3 + 2, "y0"), scale, tol,
                       MAX_ITERATIONS, deadline)
     else:
         direction = np.array([theta_d, 0.0, fx, fy, 0.0, 0.0])
@@ -683,7 +580,7 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
         start = np.concatenate([straight_state(design, total_tension),
                                 [total_tension / 2, total_tension / 2]])
         first = min(1.0, max(0.05, 0.25 / max(abs(theta_d), 1e-9)))
-        out = _ramp(fun_at, tangent_at, start, scale, tol, deadline, first)
+        out = load_ramp(fun_at, tangent_at, start, scale, tol, deadline, first)
     y = out.y
     t1, t2 = float(y[n3]), float(y[n3 + 1])
     config = _forward_result(design, (t1, t2), tip_force, signs, out, samples_per_segment,
@@ -744,7 +641,7 @@ def minimum_total_tension(design: RobotDesign, theta_d: float,
                              lin.tip_parameters, lin.segment_tensions, lin.chord,
                              lin.has_jacobian)
 
-    out = _newton(fun, start.y, scale, RESIDUAL_TOL * max(1.0, t_bp), MAX_ITERATIONS,
+    out = newton(fun, start.y, scale, RESIDUAL_TOL * max(1.0, t_bp), MAX_ITERATIONS,
                   t_start + time_limit_s)
     y = out.y
     t1, t2 = float(y[n3]), float(y[n3 + 1])
