@@ -8,7 +8,6 @@ import pytest
 
 from tdcr_driver.pi_controller import PIGains, SetpointValidator, TensionPI
 from tdcr_model.design import preset
-from tdcr_model.stability import euler_critical_tension
 
 DT = 0.05
 
@@ -112,7 +111,7 @@ def test_bad_update_arguments(arg, kwargs):
         TensionPI().update(**call)
 
 
-T_BP = euler_critical_tension(preset("paper-2disk"))
+T_BP = preset("paper-2disk").critical_tension_n
 
 
 @pytest.mark.parametrize(("t1", "t2", "needle"), [

@@ -17,11 +17,10 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from tdcr_model.design import preset
-from tdcr_model.stability import euler_critical_tension
 
 SIM = "tdcr_driver.nodes.simulator_node"
 CTRL = "tdcr_driver.nodes.tension_controller_node"
-T_BP = euler_critical_tension(preset("paper-2disk"))
+T_BP = preset("paper-2disk").critical_tension_n
 
 
 @pytest.fixture(scope="module")

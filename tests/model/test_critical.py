@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from tdcr_model.critical import critical_tension, critical_tip_force
-from tdcr_model.stability import euler_critical_tension, euler_critical_tip_force
+from tdcr_model.stability import euler_critical_tip_force
 from tdcr_model.statics import TipForce, forward_residual, straight_state
 
 
@@ -46,7 +46,7 @@ def test_compressive_tip_force_lowers_t_bp_as_in_fig_7(one_disk):
     r = critical_tension(one_disk, axial_tip_force=2.0)
     assert r.numeric == pytest.approx(15.43, rel=0.01)
     pulled = critical_tension(one_disk, axial_tip_force=-2.0)
-    assert pulled.numeric > euler_critical_tension(one_disk)  # a pulling force stabilises
+    assert pulled.numeric > one_disk.critical_tension_n  # a pulling force stabilises
     assert not critical_tension(one_disk, axial_tip_force=6.0).found
 
 

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from tdcr_model.design import preset
-from tdcr_model.stability import euler_critical_tension
 from tdcr_model.statics import forward_statics, minimum_total_tension
 from tdcr_model.stiffness import tip_stiffness_at
 from tdcr_softening.planner import (
@@ -37,7 +36,7 @@ def curve(design):
 
 def test_curve_spans_min_feasible_to_the_margin_and_falls(curve, design):
     assert curve.t_min == pytest.approx(minimum_total_tension(design, THETA).total_tension)
-    assert curve.t_max == pytest.approx(0.95 * euler_critical_tension(design), rel=1e-9)
+    assert curve.t_max == pytest.approx(0.95 * design.critical_tension_n, rel=1e-9)
     kyy = curve.stiffness(math.pi / 2)
     assert np.all(np.diff(kyy) < 0)  # Fig. 16c: K falls with T_d
     # the paper's model values on the curve (Fig. 16c)
@@ -53,7 +52,7 @@ def test_plan_hits_the_commanded_stiffness(curve, design):
     k = tip_stiffness_at(design, t1=p.t1, t2=p.t2)
     assert k.kyy == pytest.approx(10.0, rel=1e-3)
     assert forward_statics(design, p.t1, p.t2).tip.theta == pytest.approx(THETA, abs=1e-8)
-    assert p.stability_margin == pytest.approx(euler_critical_tension(design) - p.total_tension)
+    assert p.stability_margin == pytest.approx(design.critical_tension_n - p.total_tension)
 
 
 def test_directional_stiffness_matches_the_axes(design):
@@ -98,7 +97,7 @@ def test_ramp_respects_the_rate_and_never_crosses_the_limit(curve, design):
         assert len(sp) < 10000
     sp = np.array(sp)
     assert np.max(np.abs(np.diff(sp, axis=0))) <= rate * dt * (1 + 1e-9)
-    assert np.max(sp.sum(axis=1)) <= 20.0 + 1e-9 < 0.95 * euler_critical_tension(design)
+    assert np.max(sp.sum(axis=1)) <= 20.0 + 1e-9 < 0.95 * design.critical_tension_n
     assert sp[-1] == pytest.approx([b.t1, b.t2], abs=1e-12)
     # every setpoint pair is an equilibrium near theta_d (inverse statics along the path)
     for t1, t2 in sp[:: max(1, len(sp) // 8)]:
@@ -129,7 +128,7 @@ def test_shared_limit_follows_the_controller_and_needs_both_to_go_beyond():
 def test_plan_within_a_lowered_limit_is_re_planned_to_the_limit(curve, design):
     active = plan(curve, SofteningCommand(THETA, total_tension=18.0))
     assert plan_within_limit(curve, active) is active
-    t_bp = euler_critical_tension(design)
+    t_bp = design.critical_tension_n
     lower = stiffness_curve(design, THETA, margin=0.6)
     p = plan_within_limit(lower, active)
     assert p.ok and "re-planned" in p.message

@@ -18,13 +18,12 @@ from sensor_msgs.msg import JointState
 from softening_process import start, stop
 
 from tdcr_model.design import preset
-from tdcr_model.stability import euler_critical_tension
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState
 from tdcr_msgs_py.srv import SetSofteningCommand
 
 THETA = -math.pi / 4
 LIMIT_FILE = Path(sys.prefix) / "share" / "tdcr_softening" / "config" / "stability_limit.yaml"
-T_BP = euler_critical_tension(preset("paper-2disk"))
+T_BP = preset("paper-2disk").critical_tension_n
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,8 @@
 """Critical tendon force T_BP and critical tip force, analytic and from the model itself.
 
-Analytic: eq. (13) ``T_BP = EI pi^2 / (L/n)^2`` (eq. (12) for n = 1) and the fixed-free Euler
-load ``F_c = EI (pi / (2L))^2`` for an axial tip force without tension.
+Analytic: eq. (13) ``T_BP = EI pi^2 / (L/n)^2`` (eq. (12) for n = 1; the design's
+:attr:`~tdcr_model.design.RobotDesign.critical_tension_n`) and the fixed-free Euler load
+``F_c = EI (pi / (2L))^2`` for an axial tip force without tension.
 
 Numeric: the straight configuration with T1 = T2 = T_t/2 and an optional axial tip force P
 (positive = compressive) is an exact solution for every T_t (:func:`straight_state`); it
@@ -21,7 +22,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from .design import RobotDesign
-from .stability import euler_critical_tension, euler_critical_tip_force
+from .stability import euler_critical_tip_force
 from .statics import TipForce, forward_residual, straight_state
 
 __all__ = ["CriticalForceResult", "critical_tension", "critical_tip_force"]
@@ -87,7 +88,7 @@ def critical_tension(design: RobotDesign, axial_tip_force: float = 0.0,
     """
     if not math.isfinite(axial_tip_force):
         raise ValueError(f"axial_tip_force must be finite, got {axial_tip_force!r}")
-    analytic = euler_critical_tension(design)
+    analytic = design.critical_tension_n
     if axial_tip_force >= euler_critical_tip_force(design):
         # the tip force alone buckles the straight rod: no positive T_BP
         tc = critical_tip_force(design, friction_sign)

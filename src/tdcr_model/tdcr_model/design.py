@@ -84,6 +84,16 @@ class RobotDesign:
         """Subsegment length L / n (m)."""
         return self.length_m / self.num_disks
 
+    @property
+    def critical_tension_n(self) -> float:
+        """T_BP = EI pi^2 / (L/n)^2 (N), eq. (13) (eq. (12) for n = 1).
+
+        The hinged-hinged Euler load of one subsegment: the total tendon tension T1 + T2 at
+        which the straight robot without tip force buckles (the branch point of the straight
+        configuration). :func:`tdcr_model.critical.critical_tension` finds it numerically.
+        """
+        return self.bending_stiffness * math.pi**2 / self.segment_length_m**2
+
     def with_overrides(self, **changes) -> RobotDesign:
         """A copy with some fields replaced (``None`` values are ignored); validated again."""
         return replace(self, **{k: v for k, v in changes.items() if v is not None})

@@ -20,7 +20,7 @@ import numpy as np
 
 from .design import RobotDesign
 from .shooting import N_PARAMS
-from .stability import _disk_states, euler_critical_tension, stability
+from .stability import _disk_states, stability
 from .statics import (
     HOLE_COLLISION_FRACTION,
     RESIDUAL_TOL,
@@ -98,7 +98,7 @@ class ForwardProblem(_Base):
         self.signs = _friction_signs(friction_sign, bend)
         self.size = 3 * design.num_disks
         self.row_scale = _row_scale(design)
-        t_bp = euler_critical_tension(design)
+        t_bp = design.critical_tension_n
         ys = np.empty(self.size)
         ys[0::3] = 1.0 / design.segment_length_m
         ys[1::3] = t_bp
@@ -187,7 +187,7 @@ class InverseProblem(_Base):
         self.signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
         n3 = 3 * design.num_disks
         self.size = n3 + 2
-        t_bp = euler_critical_tension(design)
+        t_bp = design.critical_tension_n
         self.row_scale = np.concatenate([_row_scale(design),
                                          [design.bending_stiffness / design.segment_length_m,
                                           1.0]])

@@ -1,4 +1,7 @@
-"""Elastic stability criterion, eqs. (9)-(11), and critical forces, eqs. (12)-(13).
+"""Elastic stability criterion, eqs. (9)-(11), and the Euler critical tip force.
+
+The critical tendon tension T_BP of eqs. (12)-(13) is a property of the design,
+:attr:`tdcr_model.design.RobotDesign.critical_tension_n`.
 
 Criterion (after the optimal-control stability criterion for rods the paper uses): a
 configuration is stable if the derivative of the tip boundary conditions g_Fn with respect to
@@ -155,11 +158,6 @@ def stability(design: RobotDesign, configuration: StaticsResult | None = None, *
     return StabilityResult(False, s, dets, s_change,
                            f"unstable: det D(s) changes sign at s = {s_change:.4g} m",
                            time.perf_counter() - t_start)
-
-
-def euler_critical_tension(design: RobotDesign) -> float:
-    """Eq. (13): T_BP = EI pi^2 / (L/n)^2 (N), the hinged-hinged Euler load of a subsegment."""
-    return design.bending_stiffness * math.pi**2 / design.segment_length_m**2
 
 
 def euler_critical_tip_force(design: RobotDesign) -> float:

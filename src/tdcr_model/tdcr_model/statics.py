@@ -56,6 +56,21 @@ TIME_LIMIT_S = 1.0
 TENSION_TOL = 1e-9
 #: A chord shorter than this fraction of the subsegment length counts as colliding holes.
 HOLE_COLLISION_FRACTION = 1e-2
+#: First step of the cold forward load ramp: this fraction of the subsegment's Euler load T_BP
+#: (eq. (13), :attr:`RobotDesign.critical_tension_n`) per step. T_BP is the load scale on which
+#: the branch from the straight rod changes character (the straight rod buckles there); a
+#: quarter of it keeps the tangent predictor well inside that scale, and the ramp's step
+#: control (:mod:`tdcr_model.newton`) grows the step after easy corrections.
+RAMP_FIRST_STEP_PER_T_BP = 0.25
+#: Smallest first step of a cold ramp (fraction of the full load), so that a load far above
+#: T_BP or a large theta_d does not start with a needlessly small step.
+RAMP_FIRST_STEP_MIN = 0.05
+#: First step of the cold inverse ramp: about this change of theta_d per step (rad), a bend the
+#: tangent predictor follows from the straight rod (the same role as RAMP_FIRST_STEP_PER_T_BP).
+RAMP_FIRST_ANGLE_STEP_RAD = 0.25
+#: :func:`minimum_total_tension` starts from the inverse solution at this fraction of T_BP: a
+#: moderate T_d below the buckling load, reached by the cold inverse ramp.
+MINIMUM_TENSION_START_PER_T_BP = 0.5
 
 
 # --------------------------------------------------------------------------- value objects
@@ -407,8 +422,8 @@ def _predict(prev, design: RobotDesign, signs, dparams: np.ndarray, size: int) -
 # --------------------------------------------------------------------------- forward statics
 def _first_ramp_step(design: RobotDesign, load: float) -> float:
     """Initial ramp fraction: about a quarter of the subsegment's Euler load per step."""
-    t_bp = design.bending_stiffness * math.pi**2 / design.segment_length_m**2
-    return min(1.0, max(0.05, 0.25 * t_bp / max(load, 1e-12)))
+    return min(1.0, max(RAMP_FIRST_STEP_MIN,
+                        RAMP_FIRST_STEP_PER_T_BP * design.critical_tension_n / max(load, 1e-12)))
 
 
 def forward_statics(design: RobotDesign, t1: float, t2: float,
@@ -579,7 +594,8 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
 
         start = np.concatenate([straight_state(design, total_tension),
                                 [total_tension / 2, total_tension / 2]])
-        first = min(1.0, max(0.05, 0.25 / max(abs(theta_d), 1e-9)))
+        first = min(1.0, max(RAMP_FIRST_STEP_MIN,
+                             RAMP_FIRST_ANGLE_STEP_RAD / max(abs(theta_d), 1e-9)))
         out = load_ramp(fun_at, tangent_at, start, scale, tol, deadline, first)
     y = out.y
     t1, t2 = float(y[n3]), float(y[n3 + 1])
@@ -620,9 +636,9 @@ def minimum_total_tension(design: RobotDesign, theta_d: float,
         raise ValueError("theta_d must be non-zero: the straight rod needs no tension")
     n3 = 3 * design.num_disks
     slack = n3 + 1 if theta_d < 0 else n3  # index of the slack tension in y
-    t_bp = design.bending_stiffness * math.pi**2 / design.segment_length_m**2
-    start = inverse_statics(design, theta_d, 0.5 * t_bp, tip_force, None, friction_sign,
-                            time_limit_s=time_limit_s)
+    t_bp = design.critical_tension_n
+    start = inverse_statics(design, theta_d, MINIMUM_TENSION_START_PER_T_BP * t_bp, tip_force,
+                            None, friction_sign, time_limit_s=time_limit_s)
     if not start.converged:
         return start
     signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)

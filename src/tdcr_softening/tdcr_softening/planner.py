@@ -33,7 +33,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from tdcr_model.design import RobotDesign
-from tdcr_model.stability import euler_critical_tension, stability
+from tdcr_model.stability import stability
 from tdcr_model.statics import InverseResult, inverse_statics, minimum_total_tension
 from tdcr_model.stiffness import MODES, tip_stiffness
 
@@ -158,7 +158,7 @@ def stiffness_curve(design: RobotDesign, theta_d: float, *, margin: float = MARG
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     if not math.isfinite(theta_d):
         raise ValueError(f"tip_angle must be finite, got {theta_d!r}")
-    limit = margin * euler_critical_tension(design) if t_max is None else t_max
+    limit = margin * design.critical_tension_n if t_max is None else t_max
     if theta_d == 0.0:
         t_min = 0.0
         first = inverse_statics(design, 0.0, 0.0, friction_sign=friction_sign)
@@ -225,7 +225,7 @@ def plan(curve: StiffnessCurve, command: SofteningCommand, *, tolerance: float =
          ) -> SofteningPlan:
     """Pick T_d on the curve for the command and solve inverse statics there."""
     design = curve.design
-    t_bp = euler_critical_tension(design)
+    t_bp = design.critical_tension_n
     if curve.total_tension.size == 0:
         return SofteningPlan(False, f"command infeasible: {curve.end_reason}", command)
     direction = command.direction_rad

@@ -62,7 +62,6 @@ from std_srvs.srv import SetBool, Trigger
 
 from tdcr_model.design import PRESETS, RobotDesign
 from tdcr_model.nodes.runner import spin_node
-from tdcr_model.stability import euler_critical_tension
 
 from ..pi_controller import PIGains, SetpointValidator, TensionPairPI, TensionPI
 
@@ -126,7 +125,7 @@ class TensionControllerNode(Node):
         self._declare_parameters()
         gp = self.get_parameter
         self.design = RobotDesign(**{f: gp(f"design.{f}").value for f in DESIGN_FIELDS})
-        self.critical_tension_n = euler_critical_tension(self.design)
+        self.critical_tension_n = self.design.critical_tension_n
         self.gains = self._gains_from({})
         # per-tendon PIs for the start-up (one tendon at a time), the pair once running
         self.pis = [TensionPI(self.gains), TensionPI(self.gains)]

@@ -46,7 +46,7 @@ from tdcr_msgs_py.srv import ForwardStatics, InverseStatics, Stability, TipStiff
 from .. import ros_convert as conv
 from ..critical import critical_tension
 from ..design import PRESETS, RobotDesign
-from ..stability import euler_critical_tension, stability
+from ..stability import stability
 from ..statics import TipForce, forward_statics, inverse_statics
 from ..stiffness import MODES, tip_stiffness, tip_stiffness_at
 from .runner import spin_node
@@ -127,7 +127,7 @@ class ModelNode(Node):
         self.get_logger().info(
             f"model ready: L = {self.design.length_m} m, n = {self.design.num_disks}, "
             f"r_d = {self.design.hole_distance_m} m, T_BP = "
-            f"{euler_critical_tension(self.design):.3f} N")
+            f"{self.design.critical_tension_n:.3f} N")
 
     # ------------------------------------------------------------------ parameters
     def _declare_parameters(self) -> None:
@@ -384,7 +384,7 @@ class ModelNode(Node):
         self._stats["last_solve_ms"] = r.wall_time_s * 1e3
         self._rate_window.append(time.monotonic())
         header = Header(stamp=stamp, frame_id=self.frame_id)
-        t_bp = euler_critical_tension(design)
+        t_bp = design.critical_tension_n
         if not r.converged:
             self._stats["prediction_failures"] += 1
             self._pub_margin.publish(conv.stability_margin_msg(header, t1, t2, t_bp, False,
@@ -414,7 +414,7 @@ class ModelNode(Node):
                   "rejected measurements": s["rejected_measurements"],
                   "last residual (N)": f"{s['last_residual']:.3e}",
                   "last solve (ms)": f"{s['last_solve_ms']:.3f}",
-                  "critical tension T_BP (N)": f"{euler_critical_tension(self.design):.4f}"}
+                  "critical tension T_BP (N)": f"{self.design.critical_tension_n:.4f}"}
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()

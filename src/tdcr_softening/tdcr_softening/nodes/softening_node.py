@@ -42,7 +42,6 @@ from sensor_msgs.msg import JointState
 
 from tdcr_model.design import PRESETS, RobotDesign
 from tdcr_model.nodes.runner import spin_node
-from tdcr_model.stability import euler_critical_tension
 from tdcr_model.stiffness import MODES
 from tdcr_msgs_py.msg import SofteningCommand as SofteningCommandMsg
 from tdcr_msgs_py.msg import SofteningState
@@ -124,7 +123,7 @@ class SofteningNode(Node):
         self.mode = self.get_parameter("stiffness_mode").value
         if self.mode not in MODES:
             raise ValueError(f"stiffness_mode must be one of {', '.join(MODES)}")
-        self.t_bp = euler_critical_tension(self.design)
+        self.t_bp = self.design.critical_tension_n
         self._own_limit = (self.get_parameter("limits.critical_margin").value,
                            self.get_parameter("allow_beyond_critical").value)
         self.limit: StabilityLimit = shared_limit(*self._own_limit)

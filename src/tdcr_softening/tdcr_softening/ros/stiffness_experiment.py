@@ -61,7 +61,6 @@ from tdcr_model.argtypes import nonnegative as _nonneg
 from tdcr_model.argtypes import positive as _positive
 from tdcr_model.argtypes import positive_integer as _trials
 from tdcr_model.design import PRESETS, RobotDesign
-from tdcr_model.stability import euler_critical_tension
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState
 from tdcr_msgs_py.srv import SetSofteningCommand
 
@@ -288,7 +287,7 @@ class _Session:
         margin = float(values["limits.critical_margin"])
         state = self.live.state
         if state is not None and state.total_tension_limit > 0:
-            margin = state.total_tension_limit / euler_critical_tension(design)
+            margin = state.total_tension_limit / design.critical_tension_n
         if values["allow_beyond_critical"]:
             margin = 1.5
         return design, margin, str(values["friction"])
