@@ -5,14 +5,14 @@ The multi-start search of the paper's Sec. II.B solves eq. (6) from ``3^n 8^n`` 
 costs a Python round trip per Newton iteration; here the whole batch runs in one compiled kernel
 (numba, parallel over the guesses), calling the same shooting residual and exact Jacobian
 (:func:`tdcr_model.shooting.residual_jacobian` with ``first = 0``, ``s0 = 0`` and the base pose,
-exactly like ``statics._eval``).
+exactly like ``statics.shooting_residual``).
 
 The iteration is the one of :func:`tdcr_model.newton.newton`: full Newton steps on the residual
-whose curvature rows are scaled by EI/ell (``statics._row_scale``), backtracking (step halved up to
-``LINE_SEARCH_STEPS - 1`` times) until the scaled infinity norm decreases, convergence when
-that norm is at most ``RESIDUAL_TOL * max(1, T1 + T2 + |F_e|)``. It is bounded in iterations
-and never raises for a bad guess: a non-finite residual, a singular Jacobian, a failed line
-search or an exception in the kernel just mark that guess as not converged.
+whose curvature rows are scaled by EI/ell (``statics.forward_row_scale``), backtracking (step
+halved up to ``LINE_SEARCH_STEPS - 1`` times) until the scaled infinity norm decreases,
+convergence when that norm is at most ``RESIDUAL_TOL * max(1, T1 + T2 + |F_e|)``. It is bounded
+in iterations and never raises for a bad guess: a non-finite residual, a singular Jacobian, a
+failed line search or an exception in the kernel just mark that guess as not converged.
 
 Iterates are also kept inside a box that contains every solution with a margin of 2 (see
 :func:`state_bounds`): a diverging iterate would otherwise reach internal forces and
@@ -35,9 +35,9 @@ from .statics import (
     NO_FORCE,
     RESIDUAL_TOL,
     TipForce,
-    _check_tension,
-    _friction_signs,
-    _row_scale,
+    check_tension,
+    forward_row_scale,
+    friction_signs,
 )
 
 __all__ = ["LINE_SEARCH_STEPS", "MAX_ITERATIONS", "BatchResult", "newton_batch", "newton_one",
@@ -298,8 +298,8 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
 
     t_start = time.perf_counter()
     ensure_compiled()
-    t1 = _check_tension("t1", t1)
-    t2 = _check_tension("t2", t2)
+    t1 = check_tension("t1", t1)
+    t2 = check_tension("t2", t2)
     if not isinstance(tip_force, TipForce):
         raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
     for name, value, low in (("max_iterations", max_iterations, 0),
@@ -313,7 +313,7 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
     if X0.ndim != 2 or X0.shape[1] != 3 * n:
         raise ValueError(f"guesses must have shape (N, {3 * n}) for n = {n}, got {X0.shape}")
     X0 = np.ascontiguousarray(X0)
-    signs = _friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
     fx, fy = tip_force.vector
     tol = RESIDUAL_TOL * max(1.0, t1 + t2 + tip_force.magnitude_n)
     n_max, u_max = state_bounds(design, t1, t2, tip_force)
@@ -321,7 +321,7 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
     u_lim = 2.0 * u_max + 1.0 / design.length_m
     args = (X0, n, design.segment_length_m, design.bending_stiffness, t1, t2, fx, fy,
             design.hole_distance_m, design.friction_coefficient, signs[0], signs[1],
-            _row_scale(design), tol, max_iterations, line_search_steps, n_lim, u_lim)
+            forward_row_scale(design), tol, max_iterations, line_search_steps, n_lim, u_lim)
     if X0.shape[0] == 0:
         X, conv = np.zeros((0, 3 * n)), np.zeros(0, dtype=bool)
         iters, resn = np.zeros(0, dtype=np.int64), np.zeros(0)

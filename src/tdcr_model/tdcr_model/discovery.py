@@ -25,9 +25,9 @@ from .statics import (
     NO_FORCE,
     StaticsResult,
     TipForce,
-    _check_tension,
-    _friction_signs,
+    check_tension,
     forward_statics,
+    friction_signs,
     sample_backbone,
 )
 
@@ -79,8 +79,8 @@ def paper_guesses(design: RobotDesign, t1: float, t2: float,
     curvature of the tip force's moment over one subsegment), so the guesses stay distinct.
     Rows enumerate the subsegments' 24 choices like nested loops, the base subsegment outermost.
     """
-    t1 = _check_tension("t1", t1)
-    t2 = _check_tension("t2", t2)
+    t1 = check_tension("t1", t1)
+    t2 = check_tension("t2", t2)
     if not isinstance(tip_force, TipForce):
         raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
     n, ei = design.num_disks, design.bending_stiffness
@@ -138,11 +138,11 @@ def discover(design: RobotDesign, t1: float, t2: float, tip_force: TipForce = NO
         negative tension), check ``StaticsResult.valid``.
     """
     t_start = time.perf_counter()
-    t1 = _check_tension("t1", t1)
-    t2 = _check_tension("t2", t2)
+    t1 = check_tension("t1", t1)
+    t2 = check_tension("t2", t2)
     if not isinstance(tip_force, TipForce):
         raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    _friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)  # validate early
+    friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)  # validate early
     if dedupe_tol_m is None:
         dedupe_tol_m = DEDUPE_TOL_FRACTION * design.length_m
     if (isinstance(dedupe_tol_m, bool) or not isinstance(dedupe_tol_m, (int, float))

@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .diagram import BifurcationDiagram, Configuration
-from .stability import _disk_states
-from .statics import sample_backbone
+from .statics import disk_states, sample_backbone
 
 __all__ = ["plot_diagram"]
 
@@ -92,7 +91,7 @@ def _plot_shapes(ax, diagram: BifurcationDiagram, configs: list[Configuration]) 
         color = _color(cfg.stable)
         ax.plot(bb[:, 0], bb[:, 1], color=color, lw=2, label=f"{k + 1}: θ(L) = "
                 f"{cfg.theta_tip:+.2f}")
-        disks = _disk_states(design, x)
+        disks = disk_states(design, x)
         prev = {1: np.array([rd, 0.0]), -1: np.array([-rd, 0.0])}
         for th, px, py, _ in disks:
             xb = np.array([np.cos(th), np.sin(th)])

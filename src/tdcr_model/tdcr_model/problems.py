@@ -20,15 +20,16 @@ import numpy as np
 
 from .design import RobotDesign
 from .shooting import N_PARAMS
-from .stability import _disk_states, stability
+from .stability import stability
 from .statics import (
     HOLE_COLLISION_FRACTION,
     RESIDUAL_TOL,
     TENSION_TOL,
     TipForce,
-    _eval,
-    _friction_signs,
-    _row_scale,
+    disk_states,
+    forward_row_scale,
+    friction_signs,
+    shooting_residual,
 )
 
 __all__ = ["FORWARD_PARAMETERS", "INVERSE_PARAMETERS", "ForwardProblem", "InverseProblem"]
@@ -40,7 +41,7 @@ INVERSE_PARAMETERS = ("total-tension", "theta")
 
 def _chord_vectors(design: RobotDesign, x: np.ndarray, rd: float) -> np.ndarray:
     """Vectors A_{j,i} - A_{j,i-1} (2, n, 2) between consecutive tendon holes."""
-    disks = _disk_states(design, x)
+    disks = disk_states(design, x)
     n = design.num_disks
     out = np.zeros((2, n, 2))
     for j, sig in enumerate((1.0, -1.0)):
@@ -95,9 +96,9 @@ class ForwardProblem(_Base):
         self.t1, self.t2 = float(t1), float(t2)
         self.tip_force = tip_force or TipForce()
         bend = 1.0 if (vary != "tension-2" and (vary == "tension-1" or t1 >= t2)) else -1.0
-        self.signs = _friction_signs(friction_sign, bend)
+        self.signs = friction_signs(friction_sign, bend)
         self.size = 3 * design.num_disks
-        self.row_scale = _row_scale(design)
+        self.row_scale = forward_row_scale(design)
         t_bp = design.critical_tension_n
         ys = np.empty(self.size)
         ys[0::3] = 1.0 / design.segment_length_m
@@ -148,17 +149,19 @@ class ForwardProblem(_Base):
     # protocol ------------------------------------------------------------------
     def linearize(self, y, lam):
         (t1, t2, fx, fy, rd, mu), d = self.loads(lam)
-        res, jac, _, _, _, _ = _eval(self.design, y, t1, t2, fx, fy, self.signs, True, rd, mu)
+        res, jac, _, _, _, _ = shooting_residual(self.design, y, t1, t2, fx, fy, self.signs,
+                                                 True, rd, mu)
         m = self.size
         return res, jac[:, :m], jac[:, m:] @ d
 
     def residual(self, y, lam):
         (t1, t2, fx, fy, rd, mu), _ = self.loads(lam)
-        return _eval(self.design, y, t1, t2, fx, fy, self.signs, False, rd, mu)[0]
+        return shooting_residual(self.design, y, t1, t2, fx, fy, self.signs, False, rd, mu)[0]
 
     def monitor(self, y, lam) -> dict:
         (t1, t2, fx, fy, rd, mu), _ = self.loads(lam)
-        _, _, tip, _, tens, _ = _eval(self.design, y, t1, t2, fx, fy, self.signs, False, rd, mu)
+        _, _, tip, _, tens, _ = shooting_residual(self.design, y, t1, t2, fx, fy, self.signs,
+                                                  False, rd, mu)
         return {"theta_tip": float(tip[0]), "tip_x": float(tip[1]), "tip_y": float(tip[2]),
                 "tensions": (t1, t2), "segment_tensions": tens,
                 "chords": _chord_vectors(self.design, y, rd)}
@@ -184,11 +187,11 @@ class InverseProblem(_Base):
         self.vary = vary
         self.theta_d, self.total_tension = float(theta_d), float(total_tension)
         self.tip_force = tip_force or TipForce()
-        self.signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+        self.signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
         n3 = 3 * design.num_disks
         self.size = n3 + 2
         t_bp = design.critical_tension_n
-        self.row_scale = np.concatenate([_row_scale(design),
+        self.row_scale = np.concatenate([forward_row_scale(design),
                                          [design.bending_stiffness / design.segment_length_m,
                                           1.0]])
         ys = np.empty(self.size)
@@ -209,8 +212,8 @@ class InverseProblem(_Base):
         theta_d, total = self._targets(lam)
         n3 = self.size - 2
         fx, fy = self.tip_force.vector
-        res, jac, tip, dtip, _, _ = _eval(self.design, y[:n3], y[n3], y[n3 + 1], fx, fy,
-                                          self.signs, True)
+        res, jac, tip, dtip, _, _ = shooting_residual(self.design, y[:n3], y[n3], y[n3 + 1],
+                                                      fx, fy, self.signs, True)
         r = np.concatenate([res, [tip[0] - theta_d, y[n3] + y[n3 + 1] - total]])
         J = np.zeros((self.size, self.size))
         J[:n3, :n3] = jac[:, :n3]
@@ -224,8 +227,8 @@ class InverseProblem(_Base):
     def monitor(self, y, lam) -> dict:
         n3 = self.size - 2
         fx, fy = self.tip_force.vector
-        _, _, tip, _, tens, _ = _eval(self.design, y[:n3], y[n3], y[n3 + 1], fx, fy,
-                                      self.signs, False)
+        _, _, tip, _, tens, _ = shooting_residual(self.design, y[:n3], y[n3], y[n3 + 1], fx,
+                                                  fy, self.signs, False)
         return {"theta_tip": float(tip[0]), "tip_x": float(tip[1]), "tip_y": float(tip[2]),
                 "tensions": (float(y[n3]), float(y[n3 + 1])), "segment_tensions": tens,
                 "chords": _chord_vectors(self.design, y[:n3], self.design.hole_distance_m)}

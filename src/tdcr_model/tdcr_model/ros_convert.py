@@ -34,8 +34,8 @@ from .statics import (
     StaticsResult,
     TipForce,
     TipPose,
-    _friction_signs,
     forward_residual,
+    friction_signs,
 )
 
 __all__ = [
@@ -300,7 +300,7 @@ def configuration_from_msg(msg: Configuration, design: RobotDesign,
     t1 = _finite("tension_1", msg.tension_1)
     t2 = _finite("tension_2", msg.tension_2)
     tip_force = tip_force_from_vector(msg.tip_force)
-    signs = _friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
     tip = TipPose(_finite("tip.position.x", msg.tip.position.x),
                   _finite("tip.position.y", msg.tip.position.y),
                   _finite("tip_angle", msg.tip_angle))

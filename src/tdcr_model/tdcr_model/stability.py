@@ -33,7 +33,7 @@ from scipy.linalg import null_space
 from .design import RobotDesign
 from .rod import flow, steps_for
 from .shooting import ensure_compiled, residual_jacobian
-from .statics import NO_FORCE, StaticsResult, TipForce, _friction_signs
+from .statics import NO_FORCE, StaticsResult, TipForce, disk_states, friction_signs
 
 __all__ = ["StabilityResult", "stability"]
 
@@ -59,19 +59,6 @@ class StabilityResult:
     wall_time_s: float
 
 
-def _disk_states(design: RobotDesign, x: np.ndarray):
-    """theta, p, u(s_i^-) at disks 1..n of the configuration ``x``."""
-    n, ell, ei = design.num_disks, design.segment_length_m, design.bending_stiffness
-    out = np.zeros((n, 4))
-    th = px = py = 0.0
-    for i in range(n):
-        u0, nx, ny = x[3 * i:3 * i + 3]
-        z = flow(th, px, py, u0, nx, ny, ell, ei, steps_for(u0, nx, ny, ell, ei))
-        out[i] = z
-        th, px, py = z[0], z[1], z[2]
-    return out
-
-
 def stability_matrices(design: RobotDesign, x, t1: float, t2: float,
                        tip_force: TipForce = NO_FORCE, friction_sign=1.0,
                        nodes_per_segment: int = NODES_PER_SEGMENT):
@@ -80,9 +67,9 @@ def stability_matrices(design: RobotDesign, x, t1: float, t2: float,
     x = np.asarray(x, dtype=float)
     n, ell, ei = design.num_disks, design.segment_length_m, design.bending_stiffness
     rd, mu = design.hole_distance_m, design.friction_coefficient
-    sg1, sg2 = _friction_signs(friction_sign)
+    sg1, sg2 = friction_signs(friction_sign)
     fx, fy = tip_force.vector
-    disks = _disk_states(design, x)
+    disks = disk_states(design, x)
     fix_th = np.ascontiguousarray(disks[:, 0])
     fix_px = np.ascontiguousarray(disks[:, 1])
     fix_py = np.ascontiguousarray(disks[:, 2])

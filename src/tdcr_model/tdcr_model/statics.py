@@ -25,7 +25,7 @@ import numpy as np
 
 from .design import RobotDesign
 from .newton import NewtonOutcome, load_ramp, newton
-from .rod import flow_samples, steps_for
+from .rod import flow, flow_samples, steps_for
 from .shooting import N_PARAMS, PARAMS, ensure_compiled, residual_jacobian
 
 __all__ = [
@@ -35,11 +35,17 @@ __all__ = [
     "StaticsResult",
     "TipForce",
     "TipPose",
+    "check_tension",
+    "disk_states",
     "forward_residual",
+    "forward_row_scale",
     "forward_statics",
+    "friction_signs",
     "inverse_residual",
     "inverse_statics",
     "minimum_total_tension",
+    "sample_backbone",
+    "shooting_residual",
     "straight_state",
 ]
 
@@ -235,7 +241,9 @@ class InverseResult:
 
 
 # --------------------------------------------------------------------------- input checks
-def _check_tension(name: str, value: float, allow_negative: bool = False) -> float:
+def check_tension(name: str, value: float, allow_negative: bool = False) -> float:
+    """``value`` as a float tension (N); ValueError naming ``name`` unless it is a finite
+    number, >= 0 unless ``allow_negative``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ValueError(f"{name} must be a number (N), got {value!r}")
     value = float(value)
@@ -255,7 +263,7 @@ def _check_angle(name: str, value: float) -> float:
     return value
 
 
-def _friction_signs(friction_sign, bend_sign: float = 1.0) -> tuple[float, float]:
+def friction_signs(friction_sign, bend_sign: float = 1.0) -> tuple[float, float]:
     """Signs of mu' in eq. (4) for tendons 1 and 2.
 
     Numbers are taken literally (the paper's convention, Fig. 12: mu' = +mu makes the tension
@@ -300,9 +308,18 @@ def _check_x(design: RobotDesign, x0, size: int, name: str = "x0") -> np.ndarray
 _EMPTY = np.zeros(1)
 
 
-def _eval(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float, fy: float,
-          signs: tuple[float, float], want_jac: bool, rd: float | None = None,
-          mu: float | None = None):
+def shooting_residual(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float,
+                      fy: float, signs: tuple[float, float], want_jac: bool,
+                      rd: float | None = None, mu: float | None = None):
+    """g_F of eq. (6) at ``x`` from the base pose, without input checks (the hot path).
+
+    Returns the tuple of :func:`tdcr_model.shooting.residual_jacobian`: ``(residual (3n,),
+    jacobian (3n, 3n + 6) with the parameter columns of PARAMS after the unknowns, tip
+    [theta, x, y](L), its derivative (3, 3n + 6), segment_tensions (2, n), chord (2, n))``;
+    the derivatives only when ``want_jac``. ``rd`` and ``mu`` replace the design's hole
+    distance and friction coefficient (continuation in those parameters); ``signs`` are the
+    resolved signs of mu' (:func:`friction_signs`).
+    """
     n = design.num_disks
     fix = np.zeros(n)
     return residual_jacobian(
@@ -312,7 +329,7 @@ def _eval(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float, f
         design.friction_coefficient if mu is None else mu, signs[0], signs[1], want_jac)
 
 
-def _row_scale(design: RobotDesign) -> np.ndarray:
+def forward_row_scale(design: RobotDesign) -> np.ndarray:
     """Scale the curvature rows (1/m) by EI/ell so every row is a force (N)."""
     w = np.ones(3 * design.num_disks)
     w[0::3] = design.bending_stiffness / design.segment_length_m
@@ -322,7 +339,8 @@ def _row_scale(design: RobotDesign) -> np.ndarray:
 def _forward_lin(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float,
                  fy: float, signs: tuple[float, float], jacobian: bool) -> Linearization:
     """g_F without input checks (the solvers' hot path)."""
-    res, jac, tip, dtip, tens, chord = _eval(design, x, t1, t2, fx, fy, signs, jacobian)
+    res, jac, tip, dtip, tens, chord = shooting_residual(design, x, t1, t2, fx, fy, signs,
+                                                         jacobian)
     m = 3 * design.num_disks
     return Linearization(res, jac[:, :m], jac[:, m:], tip, dtip[:, :m], dtip[:, m:], tens, chord,
                          jacobian)
@@ -334,7 +352,8 @@ def _inverse_lin(design: RobotDesign, y: np.ndarray, theta_d: float, total_tensi
     """g_I without input checks (the solvers' hot path)."""
     n3 = 3 * design.num_disks
     x, t1, t2 = y[:n3], y[n3], y[n3 + 1]
-    res, jac, tip, dtip, tens, chord = _eval(design, x, t1, t2, fx, fy, signs, jacobian)
+    res, jac, tip, dtip, tens, chord = shooting_residual(design, x, t1, t2, fx, fy, signs,
+                                                         jacobian)
     r = np.empty(n3 + 2)
     r[:n3] = res
     r[n3] = tip[0] - theta_d
@@ -366,10 +385,10 @@ def forward_residual(design: RobotDesign, x, t1: float, t2: float,
     Tensions may be negative here (continuation may cross zero); the solvers reject them.
     """
     x = _check_x(design, x, 3 * design.num_disks, "x")
-    t1 = _check_tension("t1", t1, allow_negative=True)
-    t2 = _check_tension("t2", t2, allow_negative=True)
+    t1 = check_tension("t1", t1, allow_negative=True)
+    t2 = check_tension("t2", t2, allow_negative=True)
     fx, fy = tip_force.vector
-    return _forward_lin(design, x, t1, t2, fx, fy, _friction_signs(friction_sign), jacobian)
+    return _forward_lin(design, x, t1, t2, fx, fy, friction_signs(friction_sign), jacobian)
 
 
 def inverse_residual(design: RobotDesign, y, theta_d: float, total_tension: float,
@@ -383,10 +402,10 @@ def inverse_residual(design: RobotDesign, y, theta_d: float, total_tension: floa
     """
     y = _check_x(design, y, 3 * design.num_disks + 2, "y")
     theta_d = _check_angle("theta_d", theta_d)
-    total_tension = _check_tension("total_tension", total_tension, allow_negative=True)
+    total_tension = check_tension("total_tension", total_tension, allow_negative=True)
     fx, fy = tip_force.vector
     return _inverse_lin(design, y, theta_d, total_tension, fx, fy,
-                        _friction_signs(friction_sign), jacobian)
+                        friction_signs(friction_sign), jacobian)
 
 
 def straight_state(design: RobotDesign, total_tension: float, axial_compression: float = 0.0):
@@ -447,7 +466,7 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
     friction_sign : str, float or (float, float)
         ``'pulling'`` (default: friction opposes the tendons being pulled, resolved with the
         bend direction T1 >= T2 -> towards +x0), ``'releasing'``, or the literal sign of mu'
-        in eq. (4) per tendon or for both (see :func:`_friction_signs`); irrelevant when
+        in eq. (4) per tendon or for both (see :func:`friction_signs`); irrelevant when
         mu = 0.
     samples_per_segment : int
         Backbone samples per subsegment for :attr:`StaticsResult.backbone`.
@@ -461,17 +480,17 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
     """
     ensure_compiled()
     t_start = time.perf_counter()
-    t1 = _check_tension("t1", t1)
-    t2 = _check_tension("t2", t2)
+    t1 = check_tension("t1", t1)
+    t2 = check_tension("t2", t2)
     if not isinstance(tip_force, TipForce):
         raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    signs = _friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
     if not isinstance(samples_per_segment, int) or samples_per_segment < 1:
         raise ValueError(f"samples_per_segment must be an integer >= 1, got "
                          f"{samples_per_segment!r}")
     fx, fy = tip_force.vector
     load = t1 + t2 + tip_force.magnitude_n
-    scale = _row_scale(design)
+    scale = forward_row_scale(design)
     tol = RESIDUAL_TOL * max(1.0, load)
     deadline = t_start + time_limit_s
     n3 = 3 * design.num_disks
@@ -545,6 +564,20 @@ def sample_backbone(design: RobotDesign, x, samples_per_segment: int = 20) -> Ba
                     curvature=z[:, 3].copy())
 
 
+def disk_states(design: RobotDesign, x: np.ndarray):
+    """States at the disks of the configuration ``x``: (n, 4), row i - 1 = [theta, p_x, p_y,
+    u(s_i^-)] at disk i = 1..n (base frame; u just below the disk)."""
+    n, ell, ei = design.num_disks, design.segment_length_m, design.bending_stiffness
+    out = np.zeros((n, 4))
+    th = px = py = 0.0
+    for i in range(n):
+        u0, nx, ny = x[3 * i:3 * i + 3]
+        z = flow(th, px, py, u0, nx, ny, ell, ei, steps_for(u0, nx, ny, ell, ei))
+        out[i] = z
+        th, px, py = z[0], z[1], z[2]
+    return out
+
+
 # --------------------------------------------------------------------------- inverse statics
 def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
                     tip_force: TipForce = NO_FORCE, y0=None, friction_sign="pulling",
@@ -560,13 +593,13 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
     ensure_compiled()
     t_start = time.perf_counter()
     theta_d = _check_angle("theta_d", theta_d)
-    total_tension = _check_tension("total_tension", total_tension)
+    total_tension = check_tension("total_tension", total_tension)
     if not isinstance(tip_force, TipForce):
         raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
     n3 = 3 * design.num_disks
     fx, fy = tip_force.vector
-    scale = np.concatenate([_row_scale(design), [design.bending_stiffness
+    scale = np.concatenate([forward_row_scale(design), [design.bending_stiffness
                                                  / design.segment_length_m, 1.0]])
     tol = RESIDUAL_TOL * max(1.0, total_tension + tip_force.magnitude_n)
     deadline = t_start + time_limit_s
@@ -641,9 +674,9 @@ def minimum_total_tension(design: RobotDesign, theta_d: float,
                             None, friction_sign, time_limit_s=time_limit_s)
     if not start.converged:
         return start
-    signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
     fx, fy = tip_force.vector
-    scale = np.concatenate([_row_scale(design), [design.bending_stiffness
+    scale = np.concatenate([forward_row_scale(design), [design.bending_stiffness
                                                  / design.segment_length_m, 1.0]])
 
     def fun(y, jac=True):
