@@ -41,8 +41,12 @@ __all__ = [
     "ContinuationProblem",
     "CorrectorError",
     "PointData",
+    "ScaledProblem",
     "SpecialPointData",
+    "branch_tangent",
     "continue_branch",
+    "correct",
+    "start_on_direction",
     "switch_directions",
 ]
 
@@ -137,8 +141,12 @@ class BranchRun:
 
 
 # --------------------------------------------------------------------------- linear algebra
-class _Scaled:
-    """The problem in scaled variables z = [y / y_scale, lam / lam_scale]."""
+class ScaledProblem:
+    """The problem in scaled variables z = [y / y_scale, lam / lam_scale].
+
+    ``p`` the problem, ``m`` its size, ``ys``, ``ls`` the scales of y and lam, ``w`` the row
+    scale and ``tol`` the tolerance of the convergence test ``norm(r) <= tol``.
+    """
 
     def __init__(self, problem: ContinuationProblem):
         self.p = problem
@@ -149,9 +157,11 @@ class _Scaled:
         self.tol = problem.tol
 
     def z(self, y, lam):
+        """The scaled point of (y, lam)."""
         return np.concatenate([y / self.ys, [lam / self.ls]])
 
     def unz(self, z):
+        """(y, lam) of the scaled point z."""
         return z[:-1] * self.ys, float(z[-1] * self.ls)
 
     def lin(self, z):
@@ -164,10 +174,11 @@ class _Scaled:
         return r, A
 
     def norm(self, r):
+        """Scaled infinity norm of the residual r, the quantity compared with ``tol``."""
         return float(np.max(np.abs(r * self.w)))
 
 
-def _tangent(A: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
+def branch_tangent(A: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     """Unit null vector of A (m x (m+1)), oriented along ``previous`` if given."""
     if previous is not None:
         B = np.vstack([A, previous[None, :]])
@@ -186,9 +197,10 @@ def _tangent(A: np.ndarray, previous: np.ndarray | None) -> np.ndarray:
     return t
 
 
-def _correct(S: _Scaled, z_pred: np.ndarray, normal: np.ndarray, offset: float,
-             max_it: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """Newton on [r(z) = 0, normal . z = offset]; returns (z, r, A, iterations)."""
+def correct(S: ScaledProblem, z_pred: np.ndarray, normal: np.ndarray, offset: float,
+            max_it: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Newton on [r(z) = 0, normal . z = offset] from ``z_pred`` (scaled variables): the
+    corrector. Returns (z, r, A, iterations); raises :class:`CorrectorError`."""
     z = z_pred.copy()
     for it in range(max_it + 1):
         r, A = S.lin(z)
@@ -210,9 +222,9 @@ def _correct(S: _Scaled, z_pred: np.ndarray, normal: np.ndarray, offset: float,
     raise CorrectorError(f"no convergence in {max_it} iterations")
 
 
-def _point(S: _Scaled, z: np.ndarray, A: np.ndarray, t_prev: np.ndarray | None,
+def _point(S: ScaledProblem, z: np.ndarray, A: np.ndarray, t_prev: np.ndarray | None,
            stability: bool) -> PointData:
-    t = _tangent(A, t_prev)
+    t = branch_tangent(A, t_prev)
     M = np.vstack([A, t[None, :]])
     sv = np.linalg.svd(M, compute_uv=False)
     sign, _ = np.linalg.slogdet(M)
@@ -223,10 +235,11 @@ def _point(S: _Scaled, z: np.ndarray, A: np.ndarray, t_prev: np.ndarray | None,
 
 
 # --------------------------------------------------------------------------- locating
-def _arc_point(S: _Scaled, base: PointData, s: float, opts: ContinuationOptions) -> PointData:
+def _arc_point(S: ScaledProblem, base: PointData, s: float,
+               opts: ContinuationOptions) -> PointData:
     """The point of the branch at arclength ~ s from ``base`` (hyperplane along its tangent)."""
     zb = S.z(base.y, base.lam)
-    z, _, A, _ = _correct(S, zb + s * base.tangent, base.tangent,
+    z, _, A, _ = correct(S, zb + s * base.tangent, base.tangent,
                           float(base.tangent @ zb) + s, opts.max_corrector_iterations)
     return _point(S, z, A, base.tangent, False)
 
@@ -310,7 +323,7 @@ def _locate_bp(S, a: PointData, b: PointData, opts) -> tuple[PointData, float]:
     return p, p.sigma_min / p.sigma_max
 
 
-def _bp_multiplicity(S: _Scaled, p: PointData) -> int:
+def _bp_multiplicity(S: ScaledProblem, p: PointData) -> int:
     _, A = S.lin(S.z(p.y, p.lam))
     sv = np.linalg.svd(A, compute_uv=False)  # m singular values of the m x (m+1) matrix
     return max(1, int(np.sum(sv < 1e-6 * sv[0])))
@@ -327,7 +340,7 @@ def switch_directions(problem: ContinuationProblem, y: np.ndarray, lam: float,
     degrees, for k >= 3 along all (+-1, 0) combinations of the basis; the corrector and the
     duplicate check sort out which branch each one reaches.
     """
-    S = _Scaled(problem)
+    S = ScaledProblem(problem)
     _, A = S.lin(S.z(y, lam))
     _, sv, vt = np.linalg.svd(A)
     k = max(1, int(np.sum(sv < 1e-6 * sv[0])))
@@ -363,9 +376,9 @@ def start_on_direction(problem: ContinuationProblem, y: np.ndarray, lam: float,
     """Solve for a point at ``distance`` from (y, lam) along the scaled ``direction`` (the
     hyperplane direction . (z - z0) = distance); raises CorrectorError."""
     opts = opts or ContinuationOptions()
-    S = _Scaled(problem)
+    S = ScaledProblem(problem)
     z0 = S.z(y, lam)
-    z, _, _, _ = _correct(S, z0 + distance * direction, direction,
+    z, _, _, _ = correct(S, z0 + distance * direction, direction,
                           float(direction @ z0) + distance, opts.max_corrector_iterations)
     return S.unz(z)
 
@@ -383,12 +396,12 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
     branch closes on its start.
     """
     opts = opts or ContinuationOptions()
-    S = _Scaled(problem)
+    S = ScaledProblem(problem)
     lo, hi = bounds
     t_start = time.perf_counter()
     z = S.z(np.asarray(y0, dtype=float), float(lam0))
     try:
-        z, _, A, _ = _correct(S, z, np.eye(S.m + 1)[-1], z[-1], opts.max_corrector_iterations)
+        z, _, A, _ = correct(S, z, np.eye(S.m + 1)[-1], z[-1], opts.max_corrector_iterations)
     except CorrectorError as exc:
         return BranchRun([], [], f"start point does not converge: {exc}")
     if isinstance(direction, (int, float)):
@@ -396,7 +409,7 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
         ref[-1] = float(direction)
     else:
         ref = np.asarray(direction, dtype=float)
-    t0 = _tangent(A, None)
+    t0 = branch_tangent(A, None)
     if float(t0 @ ref) < 0:
         t0 = -t0
     first = _point(S, z, A, t0, opts.evaluate_stability)
@@ -416,7 +429,7 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
         cur = points[-1]
         zc = S.z(cur.y, cur.lam)
         try:
-            z_new, _, A, its = _correct(S, zc + h * cur.tangent, cur.tangent,
+            z_new, _, A, its = correct(S, zc + h * cur.tangent, cur.tangent,
                                         float(cur.tangent @ zc) + h,
                                         opts.max_corrector_iterations)
             new = _point(S, z_new, A, cur.tangent, False)
@@ -435,7 +448,7 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
             frac = (bound - cur.lam) / (new.lam - cur.lam)
             zg = zc + frac * (z_new - zc)
             try:
-                zb, _, Ab, _ = _correct(S, zg, np.eye(S.m + 1)[-1], bound / S.ls,
+                zb, _, Ab, _ = correct(S, zg, np.eye(S.m + 1)[-1], bound / S.ls,
                                         opts.max_corrector_iterations)
                 new = _point(S, zb, Ab, cur.tangent, False)
             except CorrectorError:
@@ -479,8 +492,8 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
     return BranchRun(points, special, end)
 
 
-def _detect(S: _Scaled, points: list[PointData], idx: int, special: list[SpecialPointData],
-            opts: ContinuationOptions) -> None:
+def _detect(S: ScaledProblem, points: list[PointData], idx: int,
+            special: list[SpecialPointData], opts: ContinuationOptions) -> None:
     """Test functions between points idx and idx + 1 (and the sigma dip at idx)."""
     a, b = points[idx], points[idx + 1]
     if opts.detect_lp and a.tangent[-1] * b.tangent[-1] < 0:

@@ -30,9 +30,10 @@ from .continuation import (
     ContinuationOptions,
     CorrectorError,
     PointData,
-    _correct,
-    _Scaled,
+    ScaledProblem,
+    branch_tangent,
     continue_branch,
+    correct,
     start_on_direction,
     switch_directions,
 )
@@ -125,7 +126,7 @@ class BifurcationDiagram:
         """Every distinct configuration of the diagram at parameter ``value``: each crossing of
         a branch is corrected at that value and duplicates are removed."""
         problem = self.make_problem()
-        S = _Scaled(problem)
+        S = ScaledProblem(problem)
         found: list[tuple[Configuration, np.ndarray]] = []
         for bi, br in enumerate(self.branches):
             for y in _crossings(S, br, value):
@@ -215,7 +216,7 @@ def _same(a: np.ndarray, b: np.ndarray, design: RobotDesign) -> bool:
         design.length_m
 
 
-def _crossings(S: _Scaled, br: Branch, value: float) -> list[np.ndarray]:
+def _crossings(S: ScaledProblem, br: Branch, value: float) -> list[np.ndarray]:
     """States of the branch at parameter ``value``, corrected at that value."""
     out = []
     lam = br.parameter
@@ -231,7 +232,7 @@ def _crossings(S: _Scaled, br: Branch, value: float) -> list[np.ndarray]:
         for a, b, f in hits:
             y_guess = br.states[a] + f * (br.states[b] - br.states[a])
             try:
-                z, _, _, _ = _correct(S, S.z(y_guess, value), e, value / S.ls, 12)
+                z, _, _, _ = correct(S, S.z(y_guess, value), e, value / S.ls, 12)
             except CorrectorError:
                 continue
             out.append(S.unz(z)[0])
@@ -283,7 +284,7 @@ def build_diagram(design: RobotDesign, vary: str, bounds: tuple[float, float], *
              else friction_sign, "theta_d": theta_d, "total_tension": total_tension}
     problem = _make_problem(design, kind, vary, fixed)
     opts = options or ContinuationOptions()
-    S = _Scaled(problem)
+    S = ScaledProblem(problem)
     diagram = BifurcationDiagram(design, kind, vary, fixed, (lo, hi), [])
     say = progress or (lambda _msg: None)
 
@@ -380,11 +381,9 @@ def _shift(s, index, reverse=False):
     return s2
 
 
-def _tangent_at(S: _Scaled, sp: SpecialPoint) -> np.ndarray:
-    from .continuation import _tangent
-
+def _tangent_at(S: ScaledProblem, sp: SpecialPoint) -> np.ndarray:
     _, A = S.lin(S.z(sp.state, sp.parameter))
-    return _tangent(A, None)
+    return branch_tangent(A, None)
 
 
 def _start_state(design, kind, problem, lam):
@@ -393,7 +392,7 @@ def _start_state(design, kind, problem, lam):
         r = forward_statics(problem.design_at(lam), max(t1, 0.0), max(t2, 0.0),
                             TipForce.from_vector(fx, fy), friction_sign=problem.signs)
         return r.x if r.converged else None
-    theta_d, total = problem._targets(lam)
+    theta_d, total = problem.targets(lam)
     r = inverse_statics(design, theta_d, max(total, 0.0), problem.tip_force,
                         friction_sign=problem.signs)
     return r.y if r.converged else None

@@ -203,13 +203,15 @@ class InverseProblem(_Base):
         self.lam_scale = t_bp if vary == "total-tension" else 1.0
         self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
 
-    def _targets(self, lam):
+    def targets(self, lam: float) -> tuple[float, float]:
+        """(theta_d (rad), T_d (N)) at the parameter value ``lam``: the varied one is lam, the
+        other the problem's fixed value."""
         if self.vary == "total-tension":
             return self.theta_d, lam
         return lam, self.total_tension
 
     def linearize(self, y, lam):
-        theta_d, total = self._targets(lam)
+        theta_d, total = self.targets(lam)
         n3 = self.size - 2
         fx, fy = self.tip_force.vector
         res, jac, tip, dtip, _, _ = shooting_residual(self.design, y[:n3], y[n3], y[n3 + 1],
