@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import JIT_AVAILABLE, njit
 from .design import RobotDesign
+from .jit import JIT_AVAILABLE, njit
 from .shooting import ensure_compiled, residual_jacobian
 from .statics import (
     NO_FORCE,

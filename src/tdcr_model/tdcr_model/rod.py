@@ -26,7 +26,7 @@ import math
 import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 
-from ._jit import njit
+from .jit import njit
 
 __all__ = ["flow", "flow_samples", "flow_sensitivity", "steps_for"]
 

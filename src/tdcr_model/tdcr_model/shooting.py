@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._jit import njit
+from .jit import njit
 from .rod import flow, flow_sensitivity, steps_for
 
 #: Order of the parameter columns of the Jacobian returned by :func:`residual_jacobian`.
