@@ -50,9 +50,9 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import null_space
 from scipy.optimize import root
 
-__all__ = ["BaselineResult", "InverseBaselineResult", "StabilityBaselineResult",
+__all__ = ["BaselineDesign", "BaselineResult", "InverseBaselineResult", "StabilityBaselineResult",
            "StiffnessBaselineResult", "baseline_forward", "baseline_inverse", "baseline_stability",
-           "baseline_tip_stiffness", "forward_residual", "integrate_backbone"]
+           "baseline_tip_stiffness", "forward_residual", "integrate_backbone", "validate_design"]
 
 # Integration and root-finding settings of the paper-style baseline (see module docstring).
 IVP_METHOD = "RK45"
@@ -122,7 +122,9 @@ class InverseBaselineResult(BaselineResult):
 
 
 @dataclass(frozen=True)
-class _Design:
+class BaselineDesign:
+    """Validated design of the baseline (SI): L (m), n, r_d (m), EI (N m^2), mu."""
+
     length: float
     n_disks: int
     r_d: float
@@ -140,7 +142,9 @@ class _Backbone:
     n_minus: np.ndarray  # n(s_i^-), shape (n+1, 2), row 0 unused
 
 
-def _validate(length: float, n_disks: int, r_d: float, e: float, i: float, mu: float) -> _Design:
+def validate_design(length: float, n_disks: int, r_d: float, e: float, i: float,
+                    mu: float) -> BaselineDesign:
+    """The design of L (m), n, r_d (m), E (Pa), I (m^4), mu; ValueError naming a bad value."""
     for name, value in (("length", length), ("r_d", r_d), ("E", e), ("I", i)):
         if not (math.isfinite(value) and value > 0.0):
             raise ValueError(f"{name} must be finite and > 0, got {value!r}")
@@ -148,7 +152,7 @@ def _validate(length: float, n_disks: int, r_d: float, e: float, i: float, mu: f
         raise ValueError(f"mu must be finite and >= 0, got {mu!r}")
     if isinstance(n_disks, bool) or int(n_disks) != n_disks or n_disks < 1:
         raise ValueError(f"n_disks must be an integer >= 1, got {n_disks!r}")
-    return _Design(float(length), int(n_disks), float(r_d), float(e) * float(i), float(mu))
+    return BaselineDesign(float(length), int(n_disks), float(r_d), float(e) * float(i), float(mu))
 
 
 def _rod_rhs(_s: float, state: np.ndarray, n_x: float, n_y: float, ei: float) -> list[float]:
@@ -193,7 +197,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> float:
     return float(a[0] * b[1] - a[1] * b[0])
 
 
-def _disk_loads(backbone: _Backbone, design: _Design, tensions: tuple[float, float],
+def _disk_loads(backbone: _Backbone, design: BaselineDesign, tensions: tuple[float, float],
                 friction_sign: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Total tendon force (R0, N) and moment (N m) on each disk, eqs. (3)-(4).
 
@@ -223,7 +227,7 @@ def _disk_loads(backbone: _Backbone, design: _Design, tensions: tuple[float, flo
     return force, moment
 
 
-def forward_residual(x: np.ndarray, design: _Design, tensions: tuple[float, float],
+def forward_residual(x: np.ndarray, design: BaselineDesign, tensions: tuple[float, float],
                      tip_force: np.ndarray, friction_sign: np.ndarray) -> tuple[np.ndarray, float]:
     """The 3n boundary-condition residual g_F, eqs. (5)-(6), and the tip angle theta(L)."""
     n = design.n_disks
@@ -281,7 +285,7 @@ def baseline_forward(length: float, n_disks: int, r_d: float, E: float, I: float
     friction_sign : +1, -1, or a pair of them
         Sign of mu in eq. (4): +1 for a tendon being pulled, -1 for a released one.
     """
-    design = _validate(length, n_disks, r_d, E, I, mu)
+    design = validate_design(length, n_disks, r_d, E, I, mu)
     signs = _friction_signs(friction_sign)
     f_e = _tip_force_vector(tip_force, tip_angle)
     start = time.perf_counter()
@@ -333,7 +337,7 @@ def baseline_inverse(length: float, n_disks: int, r_d: float, E: float, I: float
     ``COLD_START_RAMP_STEPS`` steps, warm-starting each. Other arguments as
     :func:`baseline_forward`.
     """
-    design = _validate(length, n_disks, r_d, E, I, mu)
+    design = validate_design(length, n_disks, r_d, E, I, mu)
     signs = _friction_signs(friction_sign)
     f_e = _tip_force_vector(tip_force, tip_angle)
     n3 = 3 * design.n_disks
@@ -447,7 +451,7 @@ class StabilityBaselineResult:
 
 def _downstream_conditions(x_star: np.ndarray, first: int, s_node: float, pose: np.ndarray,
                            disk_theta: np.ndarray, disk_position: np.ndarray,
-                           design: _Design, tensions: tuple[float, float], f_e: np.ndarray,
+                           design: BaselineDesign, tensions: tuple[float, float], f_e: np.ndarray,
                            signs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Intermediate constraints c and tip conditions g_Fn as functions of x*.
 
@@ -498,7 +502,7 @@ def baseline_stability(length: float, n_disks: int, r_d: float, E: float,
     otherwise eqs. (10)-(11): D = diag(1/EI, 1, 1) (dg_Fn/dx*) N N^T [I_3; 0] with
     N = null_space(dc/dx*).
     """
-    design = _validate(length, n_disks, r_d, E, I, mu)
+    design = validate_design(length, n_disks, r_d, E, I, mu)
     signs = _friction_signs(friction_sign)
     f_e = _tip_force_vector(tip_force, tip_angle)
     n, ei = design.n_disks, design.ei

@@ -58,7 +58,7 @@ def test_equal_tensions_keep_the_backbone_straight(design: dict, tension: float)
 
 def test_straight_solution_has_zero_residual() -> None:
     """The residual itself (no solver) vanishes at the straight state for T1 = T2."""
-    design = baseline._validate(0.4, 3, 0.013, E_PA, I_M4, 0.19)
+    design = baseline.validate_design(0.4, 3, 0.013, E_PA, I_M4, 0.19)
     x = np.tile([0.0, 0.0, -14.0], 3)
     residual, theta_tip = baseline.forward_residual(x, design, (7.0, 7.0), np.zeros(2),
                                                     np.ones(2))
@@ -69,7 +69,7 @@ def test_straight_solution_has_zero_residual() -> None:
 def test_single_tendon_tip_curvature_of_straight_state() -> None:
     """Only T1 = T (1 disk) at the straight state: u(L^-) = -r_d T / EI, so the tip row of the
     residual is u(0) + r_d T / EI for the straight guess u = 0 (here evaluated at u = 0)."""
-    design = baseline._validate(0.2, 1, 0.0136, E_PA, I_M4, 0.0)
+    design = baseline.validate_design(0.2, 1, 0.0136, E_PA, I_M4, 0.0)
     residual, _ = baseline.forward_residual(np.array([0.0, 0.0, -10.0]), design, (10.0, 0.0),
                                             np.zeros(2), np.ones(2))
     ei = E_PA * I_M4
