@@ -20,8 +20,13 @@ except ImportError:  # pragma: no cover
         "numba is not installed: tdcr_model runs its kernels as plain Python (much slower)")
 
 
-def njit(func):
-    """``numba.njit(cache=True)`` when numba is available, else the function itself."""
+def njit(func=None, **options):
+    """``numba.njit(cache=True, **options)`` when numba is available, else the function itself.
+
+    Use as ``@njit`` or with numba options, e.g. ``@njit(inline="always")``.
+    """
+    if func is None:
+        return lambda f: njit(f, **options)
     if _numba_njit is None:
         return func
-    return _numba_njit(cache=True)(func)
+    return _numba_njit(cache=True, **options)(func)

@@ -54,28 +54,45 @@ def steps_for(u0, nx, ny, length, ei):
     return max(MIN_STEPS, k)
 
 
+# The two tableau helpers below are shared by the plain and the variational integration.
+# inline="always" inlines them in numba's IR, so the compiled loops see the constant size
+# as before (as plain calls they made flow() about 25 % slower).
+@njit(inline="always")
+def _stage_state(y, k, st, h, t, size):
+    """``t = y + h sum_{j < st} A[st, j] k[j]`` (first ``size`` entries, in place on t): the
+    state at which stage ``st`` of the DOP853 tableau evaluates the right-hand side."""
+    for q in range(size):
+        t[q] = y[q]
+    for j in range(st):
+        coef = h * _A[st, j]
+        if coef != 0.0:
+            for q in range(size):
+                t[q] += coef * k[j, q]
+
+
+@njit(inline="always")
+def _advance(y, k, h, size):
+    """``y += h sum_st B[st] k[st]`` (first ``size`` entries, in place): the DOP853 step from
+    the stage slopes ``k``."""
+    for st in range(_NS):
+        coef = h * _B[st]
+        if coef != 0.0:
+            for q in range(size):
+                y[q] += coef * k[st, q]
+
+
 @njit
 def _step(z, nx, ny, iei, h, k, t):
     """One DOP853 step of the rod equations, in place on z = [theta, x, y, u]."""
     for st in range(_NS):
-        for q in range(4):
-            t[q] = z[q]
-        for j in range(st):
-            coef = h * _A[st, j]
-            if coef != 0.0:
-                for q in range(4):
-                    t[q] += coef * k[j, q]
+        _stage_state(z, k, st, h, t, 4)
         c = math.cos(t[0])
         s = math.sin(t[0])
         k[st, 0] = t[3]                      # theta' = u
         k[st, 1] = -s                        # p' = y_b = [-sin, cos], eq. (1)
         k[st, 2] = c
         k[st, 3] = (nx * c + ny * s) * iei   # EI u' = n . x_b
-    for st in range(_NS):
-        coef = h * _B[st]
-        if coef != 0.0:
-            for q in range(4):
-                z[q] += coef * k[st, q]
+    _advance(z, k, h, 4)
 
 
 @njit
@@ -126,13 +143,7 @@ def flow_sensitivity(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
     t = np.zeros(20)
     for _ in range(nsteps):
         for st in range(_NS):
-            for q in range(20):
-                t[q] = y[q]
-            for j in range(st):
-                coef = h * _A[st, j]
-                if coef != 0.0:
-                    for q in range(20):
-                        t[q] += coef * k[j, q]
+            _stage_state(y, k, st, h, t, 20)
             c = math.cos(t[0])
             s = math.sin(t[0])
             du_dth = (-nx * s + ny * c) * iei
@@ -148,11 +159,7 @@ def flow_sensitivity(theta0, x0, y0, u0, nx, ny, length, ei, nsteps):
                 k[st, 16 + r] = du_dth * s_th         # EI u' = n . x_b
             k[st, 16 + 2] += c * iei                  # d/dn_x
             k[st, 16 + 3] += s * iei                  # d/dn_y
-        for st in range(_NS):
-            coef = h * _B[st]
-            if coef != 0.0:
-                for q in range(20):
-                    y[q] += coef * k[st, q]
+        _advance(y, k, h, 20)
     z = y[:4].copy()
     sens = y[4:].copy().reshape((4, 4))
     return z, sens
