@@ -240,7 +240,7 @@ def _arc_point(S: ScaledProblem, base: PointData, s: float,
     """The point of the branch at arclength ~ s from ``base`` (hyperplane along its tangent)."""
     zb = S.z(base.y, base.lam)
     z, _, A, _ = correct(S, zb + s * base.tangent, base.tangent,
-                          float(base.tangent @ zb) + s, opts.max_corrector_iterations)
+                         float(base.tangent @ zb) + s, opts.max_corrector_iterations)
     return _point(S, z, A, base.tangent, False)
 
 
@@ -379,7 +379,7 @@ def start_on_direction(problem: ContinuationProblem, y: np.ndarray, lam: float,
     S = ScaledProblem(problem)
     z0 = S.z(y, lam)
     z, _, _, _ = correct(S, z0 + distance * direction, direction,
-                          float(direction @ z0) + distance, opts.max_corrector_iterations)
+                         float(direction @ z0) + distance, opts.max_corrector_iterations)
     return S.unz(z)
 
 
@@ -430,8 +430,8 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
         zc = S.z(cur.y, cur.lam)
         try:
             z_new, _, A, its = correct(S, zc + h * cur.tangent, cur.tangent,
-                                        float(cur.tangent @ zc) + h,
-                                        opts.max_corrector_iterations)
+                                       float(cur.tangent @ zc) + h,
+                                       opts.max_corrector_iterations)
             new = _point(S, z_new, A, cur.tangent, False)
             # reject jumps to another branch: the tangent must turn smoothly
             if float(new.tangent @ cur.tangent) < 0.5 or np.linalg.norm(z_new - zc) > 2.5 * h:
@@ -449,7 +449,7 @@ def continue_branch(problem: ContinuationProblem, y0: np.ndarray, lam0: float, d
             zg = zc + frac * (z_new - zc)
             try:
                 zb, _, Ab, _ = correct(S, zg, np.eye(S.m + 1)[-1], bound / S.ls,
-                                        opts.max_corrector_iterations)
+                                       opts.max_corrector_iterations)
                 new = _point(S, zb, Ab, cur.tangent, False)
             except CorrectorError:
                 pass
