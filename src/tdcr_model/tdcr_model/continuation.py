@@ -244,54 +244,63 @@ def _arc_point(S: ScaledProblem, base: PointData, s: float,
     return _point(S, z, A, base.tangent, False)
 
 
-def _locate_lp(S, a: PointData, b: PointData, opts) -> PointData:
-    """Bisection on the arclength for the zero of the tangent's parameter component."""
-    zb = S.z(b.y, b.lam)
-    za = S.z(a.y, a.lam)
-    lo, hi = 0.0, float(a.tangent @ (zb - za))
-    f_lo = a.tangent[-1]
-    best = b
-    for _ in range(80):
+def _arc_span(S: ScaledProblem, a: PointData, b: PointData) -> float:
+    """Arclength from a to b measured along a's tangent (the search interval of the
+    locators, which place points on hyperplanes along that tangent)."""
+    za, zb = S.z(a.y, a.lam), S.z(b.y, b.lam)
+    return float(a.tangent @ (zb - za))
+
+
+def _bisect_arc(S: ScaledProblem, a: PointData, b: PointData, opts: ContinuationOptions,
+                on_a_side: Callable[[PointData], bool],
+                done: Callable[[PointData, float], bool],
+                max_steps: int) -> tuple[PointData | None, PointData | None]:
+    """Bisection on the arclength from a (s = 0) towards b for a sign change.
+
+    Each step corrects the point at the middle of the interval; ``on_a_side(p)`` says whether
+    it lies on a's side of the change (the interval keeps the upper half) or not (the lower
+    half); ``done(p, width)`` ends the search after the update. Stops early where the
+    corrector fails. Returns the last point evaluated and the last one on a's side (None
+    where there was none).
+    """
+    lo, hi = 0.0, _arc_span(S, a, b)
+    last = last_on_a_side = None
+    for _ in range(max_steps):
         mid = 0.5 * (lo + hi)
         try:
             p = _arc_point(S, a, mid, opts)
         except CorrectorError:
             break
-        best = p
-        if (p.tangent[-1] > 0) == (f_lo > 0):
-            lo = mid
+        last = p
+        if on_a_side(p):
+            lo, last_on_a_side = mid, p
         else:
             hi = mid
-        if (hi - lo) * abs(p.tangent[-1]) < opts.locate_tol or hi - lo < 1e-14:
+        if done(p, hi - lo):
             break
-    return best
+    return last, last_on_a_side
+
+
+def _locate_lp(S, a: PointData, b: PointData, opts) -> PointData:
+    """Bisection on the arclength for the zero of the tangent's parameter component."""
+    f_lo = a.tangent[-1]
+    last, _ = _bisect_arc(
+        S, a, b, opts, lambda p: (p.tangent[-1] > 0) == (f_lo > 0),
+        lambda p, width: width * abs(p.tangent[-1]) < opts.locate_tol or width < 1e-14, 80)
+    return b if last is None else last
 
 
 def _locate_boundary(S, a: PointData, b: PointData, fun, opts) -> PointData | None:
     """Bisection on the arclength between a (fun >= 0) and b (fun < 0) for fun = 0."""
-    za, zb = S.z(a.y, a.lam), S.z(b.y, b.lam)
-    lo, hi = 0.0, float(a.tangent @ (zb - za))
-    best = None
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        try:
-            p = _arc_point(S, a, mid, opts)
-        except CorrectorError:
-            break
-        if fun(p.monitor) >= 0.0:
-            lo, best = mid, p
-        else:
-            hi = mid
-        if hi - lo < 1e-12:
-            break
-    return best
+    _, edge = _bisect_arc(S, a, b, opts, lambda p: fun(p.monitor) >= 0.0,
+                          lambda p, width: width < 1e-12, 60)
+    return edge
 
 
 def _locate_bp(S, a: PointData, b: PointData, opts) -> tuple[PointData, float]:
     """Golden-section search on the arclength for the minimum of sigma_min of the bordered
     Jacobian between a and b; returns the point and sigma_min / sigma_max there."""
-    za, zb = S.z(a.y, a.lam), S.z(b.y, b.lam)
-    lo, hi = 0.0, float(a.tangent @ (zb - za))
+    lo, hi = 0.0, _arc_span(S, a, b)
     cache: dict[float, PointData] = {}
 
     def f(s):
