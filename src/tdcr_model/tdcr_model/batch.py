@@ -36,6 +36,7 @@ from .statics import (
     RESIDUAL_TOL,
     TipForce,
     check_tension,
+    check_tip_force,
     forward_row_scale,
     friction_signs,
 )
@@ -300,8 +301,7 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
     ensure_compiled()
     t1 = check_tension("t1", t1)
     t2 = check_tension("t2", t2)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
+    check_tip_force(tip_force)
     for name, value, low in (("max_iterations", max_iterations, 0),
                              ("line_search_steps", line_search_steps, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:

@@ -26,6 +26,7 @@ from .statics import (
     StaticsResult,
     TipForce,
     check_tension,
+    check_tip_force,
     forward_statics,
     friction_signs,
     sample_backbone,
@@ -81,8 +82,7 @@ def paper_guesses(design: RobotDesign, t1: float, t2: float,
     """
     t1 = check_tension("t1", t1)
     t2 = check_tension("t2", t2)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
+    check_tip_force(tip_force)
     n, ei = design.num_disks, design.bending_stiffness
     total = t1 + t2
     if total > 0.0:
@@ -109,13 +109,10 @@ def discover(design: RobotDesign, t1: float, t2: float, tip_force: TipForce = NO
 
     Parameters
     ----------
-    design : RobotDesign
-    t1, t2 : float
-        Tendon tensions at the base (N), >= 0.
-    tip_force : TipForce
-    friction_sign
-        As for :func:`tdcr_model.statics.forward_statics` (strings resolved with the bend
-        direction of T1 >= T2); irrelevant when mu = 0.
+    design, t1, t2, tip_force, friction_sign
+        The robot, the tendon tensions at the base (N, >= 0), the tip force and the sign of
+        mu', as for :func:`tdcr_model.statics.forward_statics` (strings resolved with the bend
+        direction of T1 >= T2; irrelevant when mu = 0).
     guesses : array_like (N, 3n), optional
         Initial guesses of x; default :func:`paper_guesses`.
     dedupe_tol_m : float, optional
@@ -140,8 +137,7 @@ def discover(design: RobotDesign, t1: float, t2: float, tip_force: TipForce = NO
     t_start = time.perf_counter()
     t1 = check_tension("t1", t1)
     t2 = check_tension("t2", t2)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
+    check_tip_force(tip_force)
     friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)  # validate early
     if dedupe_tol_m is None:
         dedupe_tol_m = DEDUPE_TOL_FRACTION * design.length_m

@@ -36,6 +36,7 @@ __all__ = [
     "TipForce",
     "TipPose",
     "check_tension",
+    "check_tip_force",
     "disk_states",
     "forward_residual",
     "forward_row_scale",
@@ -263,6 +264,20 @@ def _check_angle(name: str, value: float) -> float:
     return value
 
 
+def check_tip_force(tip_force) -> TipForce:
+    """``tip_force`` itself; ValueError unless it is a :class:`TipForce`."""
+    if not isinstance(tip_force, TipForce):
+        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
+    return tip_force
+
+
+def _check_loads(tip_force, friction_sign, bend_sign: float) -> tuple[float, float]:
+    """The solvers' checks of the loads: the tip force (:func:`check_tip_force`) and the
+    friction signs, resolved with the bend direction (:func:`friction_signs`), returned."""
+    check_tip_force(tip_force)
+    return friction_signs(friction_sign, bend_sign)
+
+
 def friction_signs(friction_sign, bend_sign: float = 1.0) -> tuple[float, float]:
     """Signs of mu' in eq. (4) for tendons 1 and 2.
 
@@ -482,9 +497,7 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
     t_start = time.perf_counter()
     t1 = check_tension("t1", t1)
     t2 = check_tension("t2", t2)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    signs = friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
+    signs = _check_loads(tip_force, friction_sign, 1.0 if t1 >= t2 else -1.0)
     if not isinstance(samples_per_segment, int) or samples_per_segment < 1:
         raise ValueError(f"samples_per_segment must be an integer >= 1, got "
                          f"{samples_per_segment!r}")
@@ -594,9 +607,7 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
     t_start = time.perf_counter()
     theta_d = _check_angle("theta_d", theta_d)
     total_tension = check_tension("total_tension", total_tension)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+    signs = _check_loads(tip_force, friction_sign, 1.0 if theta_d <= 0 else -1.0)
     n3 = 3 * design.num_disks
     fx, fy = tip_force.vector
     scale = np.concatenate([forward_row_scale(design), [design.bending_stiffness
