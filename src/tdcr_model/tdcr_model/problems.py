@@ -29,6 +29,7 @@ from .statics import (
     disk_states,
     forward_row_scale,
     friction_signs,
+    inverse_row_scale,
     shooting_residual,
 )
 
@@ -191,9 +192,7 @@ class InverseProblem(_Base):
         n3 = 3 * design.num_disks
         self.size = n3 + 2
         t_bp = design.critical_tension_n
-        self.row_scale = np.concatenate([forward_row_scale(design),
-                                         [design.bending_stiffness / design.segment_length_m,
-                                          1.0]])
+        self.row_scale = inverse_row_scale(design)
         ys = np.empty(self.size)
         ys[0:n3:3] = 1.0 / design.segment_length_m
         ys[1:n3:3] = t_bp

@@ -43,6 +43,7 @@ __all__ = [
     "forward_statics",
     "friction_signs",
     "inverse_residual",
+    "inverse_row_scale",
     "inverse_statics",
     "minimum_total_tension",
     "sample_backbone",
@@ -351,6 +352,13 @@ def forward_row_scale(design: RobotDesign) -> np.ndarray:
     return w
 
 
+def inverse_row_scale(design: RobotDesign) -> np.ndarray:
+    """Row scale of g_I, eq. (8): that of g_F, then EI/ell for the tip-angle row (rad) and 1
+    for the total-tension row (N), so every row is a force (N)."""
+    return np.concatenate([forward_row_scale(design),
+                           [design.bending_stiffness / design.segment_length_m, 1.0]])
+
+
 def _forward_lin(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float,
                  fy: float, signs: tuple[float, float], jacobian: bool) -> Linearization:
     """g_F without input checks (the solvers' hot path)."""
@@ -453,6 +461,15 @@ def _predict(prev, design: RobotDesign, signs, dparams: np.ndarray, size: int) -
     return guess if np.all(np.isfinite(guess)) else y.copy()
 
 
+def _ramp_tangent(direction: np.ndarray):
+    """``tangent_at(lam, lin)`` for :func:`~tdcr_model.newton.load_ramp` along the load path
+    ``p(lam) = p0 + lam direction`` (``direction`` in the order of PARAMS for g_F, with the
+    tension columns read as (theta_d, T_d) for g_I): ``dy/dlam = -J^-1 (dg/dp) direction``."""
+    def tangent_at(lam, lin):
+        return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
+    return tangent_at
+
+
 # --------------------------------------------------------------------------- forward statics
 def _first_ramp_step(design: RobotDesign, load: float) -> float:
     """Initial ramp fraction: about a quarter of the subsegment's Euler load per step."""
@@ -522,11 +539,7 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
     elif x0 is not None:
         out = newton(fun_at(1.0), _check_x(design, x0, n3), scale, tol, MAX_ITERATIONS, deadline)
     else:
-        direction = np.array([t1, t2, fx, fy, 0.0, 0.0])
-
-        def tangent_at(lam, lin):
-            return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
-
+        tangent_at = _ramp_tangent(np.array([t1, t2, fx, fy, 0.0, 0.0]))
         out = load_ramp(fun_at, tangent_at, np.zeros(n3), scale, tol, deadline,
                         _first_ramp_step(design, load))
     return _forward_result(design, (t1, t2), tip_force, signs, out, samples_per_segment,
@@ -610,8 +623,7 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
     signs = _check_loads(tip_force, friction_sign, 1.0 if theta_d <= 0 else -1.0)
     n3 = 3 * design.num_disks
     fx, fy = tip_force.vector
-    scale = np.concatenate([forward_row_scale(design), [design.bending_stiffness
-                                                 / design.segment_length_m, 1.0]])
+    scale = inverse_row_scale(design)
     tol = RESIDUAL_TOL * max(1.0, total_tension + tip_force.magnitude_n)
     deadline = t_start + time_limit_s
 
@@ -629,13 +641,9 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
         out = newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
     elif y0 is not None:
         out = newton(fun_at(1.0), _check_x(design, y0, n3 + 2, "y0"), scale, tol,
-                      MAX_ITERATIONS, deadline)
+                     MAX_ITERATIONS, deadline)
     else:
-        direction = np.array([theta_d, 0.0, fx, fy, 0.0, 0.0])
-
-        def tangent_at(lam, lin):
-            return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
-
+        tangent_at = _ramp_tangent(np.array([theta_d, 0.0, fx, fy, 0.0, 0.0]))
         start = np.concatenate([straight_state(design, total_tension),
                                 [total_tension / 2, total_tension / 2]])
         first = min(1.0, max(RAMP_FIRST_STEP_MIN,
@@ -687,8 +695,7 @@ def minimum_total_tension(design: RobotDesign, theta_d: float,
         return start
     signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
     fx, fy = tip_force.vector
-    scale = np.concatenate([forward_row_scale(design), [design.bending_stiffness
-                                                 / design.segment_length_m, 1.0]])
+    scale = inverse_row_scale(design)
 
     def fun(y, jac=True):
         lin = _inverse_lin(design, y, theta_d, 0.0, fx, fy, signs, jac)
