@@ -56,9 +56,26 @@ def _chord_vectors(design: RobotDesign, x: np.ndarray, rd: float) -> np.ndarray:
 
 
 class _Base:
+    """What both problems share: the varied parameter's check, the tip force, the scales."""
+
     design: RobotDesign
     stability_nodes: int = 20
     boundary_name = "negative tension"
+
+    def __init__(self, design: RobotDesign, vary: str, allowed: tuple[str, ...],
+                 tip_force: TipForce | None, size: int):
+        if vary not in allowed:
+            raise ValueError(f"vary must be one of {', '.join(allowed)}, got {vary!r}")
+        self.design = design
+        self.vary = vary
+        self.tip_force = tip_force or TipForce()
+        self.size = size
+        # typical magnitudes: 1/ell for the curvatures, T_BP for the forces and tensions
+        t_bp = design.critical_tension_n
+        ys = np.full(size, t_bp)
+        ys[0:3 * design.num_disks:3] = 1.0 / design.segment_length_m
+        self.y_scale = ys
+        self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
 
     def stop_reason(self, previous: dict | None, current: dict) -> str | None:
         return self._collision(previous, current)
@@ -90,25 +107,13 @@ class ForwardProblem(_Base):
 
     def __init__(self, design: RobotDesign, vary: str, t1: float = 0.0, t2: float = 0.0,
                  tip_force: TipForce | None = None, friction_sign="pulling"):
-        if vary not in FORWARD_PARAMETERS:
-            raise ValueError(f"vary must be one of {', '.join(FORWARD_PARAMETERS)}, got {vary!r}")
-        self.design = design
-        self.vary = vary
+        super().__init__(design, vary, FORWARD_PARAMETERS, tip_force, 3 * design.num_disks)
         self.t1, self.t2 = float(t1), float(t2)
-        self.tip_force = tip_force or TipForce()
         bend = 1.0 if (vary != "tension-2" and (vary == "tension-1" or t1 >= t2)) else -1.0
         self.signs = friction_signs(friction_sign, bend)
-        self.size = 3 * design.num_disks
         self.row_scale = forward_row_scale(design)
-        t_bp = design.critical_tension_n
-        ys = np.empty(self.size)
-        ys[0::3] = 1.0 / design.segment_length_m
-        ys[1::3] = t_bp
-        ys[2::3] = t_bp
-        self.y_scale = ys
         self.lam_scale = {"disk-radius": design.hole_distance_m,
-                          "friction": 0.1}.get(vary, t_bp)
-        self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
+                          "friction": 0.1}.get(vary, design.critical_tension_n)
 
     # parameter map -------------------------------------------------------------
     def loads(self, lam: float):
@@ -182,25 +187,11 @@ class InverseProblem(_Base):
     def __init__(self, design: RobotDesign, vary: str, theta_d: float = 0.0,
                  total_tension: float = 0.0, tip_force: TipForce | None = None,
                  friction_sign="pulling"):
-        if vary not in INVERSE_PARAMETERS:
-            raise ValueError(f"vary must be one of {', '.join(INVERSE_PARAMETERS)}, got {vary!r}")
-        self.design = design
-        self.vary = vary
+        super().__init__(design, vary, INVERSE_PARAMETERS, tip_force, 3 * design.num_disks + 2)
         self.theta_d, self.total_tension = float(theta_d), float(total_tension)
-        self.tip_force = tip_force or TipForce()
         self.signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
-        n3 = 3 * design.num_disks
-        self.size = n3 + 2
-        t_bp = design.critical_tension_n
         self.row_scale = inverse_row_scale(design)
-        ys = np.empty(self.size)
-        ys[0:n3:3] = 1.0 / design.segment_length_m
-        ys[1:n3:3] = t_bp
-        ys[2:n3:3] = t_bp
-        ys[n3:] = t_bp
-        self.y_scale = ys
-        self.lam_scale = t_bp if vary == "total-tension" else 1.0
-        self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
+        self.lam_scale = design.critical_tension_n if vary == "total-tension" else 1.0
 
     def targets(self, lam: float) -> tuple[float, float]:
         """(theta_d (rad), T_d (N)) at the parameter value ``lam``: the varied one is lam, the
