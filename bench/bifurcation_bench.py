@@ -34,27 +34,20 @@ configuration count (and, where given, the number of stable ones) is as expected
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import statistics
 import sys
 import time
-from pathlib import Path
 
+import baseline
 import numpy as np
 
-_ROOT = Path(__file__).resolve().parents[1]
-_SRC = _ROOT / "src" / "tdcr_model"
-if _SRC.is_dir() and str(_SRC) not in sys.path:
-    sys.path.insert(0, str(_SRC))  # benchmark this checkout's source, not an installed copy
+# bench_support puts this checkout's src/tdcr_model first on sys.path (before tdcr_model below)
+from bench_support import baseline_kwargs, bench_parser, machine_info, report_head, report_main
 
-import baseline  # noqa: E402
-from model_bench import machine_info  # noqa: E402
-
-from tdcr_model.design import RobotDesign, preset  # noqa: E402
-from tdcr_model.diagram import build_diagram  # noqa: E402
-from tdcr_model.discovery import discover, paper_guesses  # noqa: E402
+from tdcr_model.design import RobotDesign, preset
+from tdcr_model.diagram import build_diagram
+from tdcr_model.discovery import discover, paper_guesses
 
 TENSION = 12.5  # N, T1 = T2 for the discovery rows
 DIAGRAM_BOUNDS = (0.0, 40.0)  # N, T_t = T1 + T2
@@ -63,12 +56,6 @@ TARGET_S = {"Fig. 11 diagram": 10.0, "discovery n=2": 3.0, "discovery n=3": 60.0
 EXPECTED = {"Fig. 11 diagram": (9, 4), "discovery n=2": (9, 4), "discovery n=3": (27, None)}
 BASELINE_GUESSES = {2: 24, 3: 12}  # random subset of the paper guesses solved by the baseline
 MATCH_TOL_M = 1e-6  # a baseline solution is one of the fast configurations within this tip distance
-
-
-def _kwargs(design: RobotDesign) -> dict:
-    return {"length": design.length_m, "n_disks": design.num_disks,
-            "r_d": design.hole_distance_m, "E": design.youngs_modulus_pa,
-            "I": design.second_moment_m4, "mu": design.friction_coefficient}
 
 
 def _timed(fun, *args, **kwargs):
@@ -91,7 +78,7 @@ def _warm_up() -> None:
     one = preset("paper-1disk")
     discover(one, 10.0, 10.0)
     build_diagram(one, "tension-both", (0.0, 20.0), discover=True, discover_at=[17.5])
-    baseline.baseline_forward(**_kwargs(one), t1=1.0, t2=0.0, x0=np.zeros(3),
+    baseline.baseline_forward(**baseline_kwargs(one), t1=1.0, t2=0.0, x0=np.zeros(3),
                               friction_sign=1.0)
 
 
@@ -101,7 +88,7 @@ def naive_discovery(design: RobotDesign, k: int, seed: int, fast_configs) -> dic
     guesses = paper_guesses(design, TENSION, TENSION)
     rng = np.random.default_rng(seed)
     picked = np.sort(rng.choice(guesses.shape[0], size=min(k, guesses.shape[0]), replace=False))
-    kw = _kwargs(design)
+    kw = baseline_kwargs(design)
     times, converged, distances = [], 0, []
     for idx in picked:
         b, dt = _timed(baseline.baseline_forward, **kw, t1=TENSION, t2=TENSION, x0=guesses[idx],
@@ -182,16 +169,9 @@ def run(repeats: int, quick: bool, seed: int) -> dict:
 
 
 def format_table(report: dict) -> str:
-    m = report["machine"]
-    lines = [
-        f"TDCR bifurcation benchmark (mu = 0, T1 = T2 = {TENSION:g} N; fast: median of "
-        f"{report['repeats']} runs, n=3 once; baseline: naive paper-style multi-start)",
-        f"CPU: {m['cpu']} ({m['logical_cpus']} logical), load average {m['load_average']}",
-        f"Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, numba {m['numba']}; "
-        f"{m['platform']}",
-        f"tdcr_model from {m['tdcr_model']}",
-        "",
-    ]
+    lines = report_head(f"TDCR bifurcation benchmark (mu = 0, T1 = T2 = {TENSION:g} N; fast: "
+                        f"median of {report['repeats']} runs, n=3 once; baseline: naive "
+                        "paper-style multi-start)", report["machine"])
     header = ("figure", "fast (s)", "baseline (s)", "ratio (x)", "baseline is", "target",
               "pass/fail", "check")
     body = []
@@ -225,19 +205,12 @@ def format_table(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--repeats", type=int, default=3,
-                        help="runs of the diagram and the n=2 discovery (default 3)")
+    parser = bench_parser(__doc__, 3, "runs of the diagram and the n=2 discovery")
     parser.add_argument("--quick", action="store_true", help="skip the 3-disk discovery")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the baseline's random guess subset (default 0)")
-    args = parser.parse_args(argv)
-    if args.repeats < 1:
-        parser.error("--repeats must be >= 1")
-    report = run(args.repeats, args.quick, args.seed)
-    print(json.dumps(report, indent=2) if args.json else format_table(report))
-    return 0
+    return report_main(parser, argv, lambda args: run(args.repeats, args.quick, args.seed),
+                       format_table)
 
 
 if __name__ == "__main__":

@@ -30,32 +30,21 @@ one is given (tip position 1e-8 m for the forward rows; same stable flags for st
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import os
-import platform
 import statistics
 import sys
 import time
-from pathlib import Path
 
+import baseline
 import numpy as np
 
-_ROOT = Path(__file__).resolve().parents[1]
-_SRC = _ROOT / "src" / "tdcr_model"
-if _SRC.is_dir() and str(_SRC) not in sys.path:
-    sys.path.insert(0, str(_SRC))  # benchmark this checkout's source, not an installed copy
+# bench_support puts this checkout's src/tdcr_model first on sys.path (before tdcr_model below)
+from bench_support import baseline_kwargs, bench_parser, machine_info, report_head, report_main
 
-import baseline  # noqa: E402
-import numba  # noqa: E402
-import scipy  # noqa: E402
-
-import tdcr_model  # noqa: E402
-from tdcr_model.design import RobotDesign, preset  # noqa: E402
-from tdcr_model.stability import stability  # noqa: E402
-from tdcr_model.statics import forward_statics, inverse_statics  # noqa: E402
-from tdcr_model.stiffness import tip_stiffness  # noqa: E402
+from tdcr_model.design import RobotDesign, preset
+from tdcr_model.stability import stability
+from tdcr_model.statics import forward_statics, inverse_statics
+from tdcr_model.stiffness import tip_stiffness
 
 SWEEP_T1 = np.arange(0.0, 20.0 + 1e-9, 0.5)  # N
 COLD_BASELINE_STRIDE = 4
@@ -68,12 +57,6 @@ TARGET_MS = {"forward warm": 0.5, "forward warm (predictor)": 0.5, "forward cold
              "inverse warm": 1.0,
              "stability": 10.0, "stiffness": 2.0}
 TIP_ERROR_TARGET_M = 1e-8
-
-
-def _kwargs(design: RobotDesign) -> dict:
-    return {"length": design.length_m, "n_disks": design.num_disks,
-            "r_d": design.hole_distance_m, "E": design.youngs_modulus_pa,
-            "I": design.second_moment_m4, "mu": design.friction_coefficient}
 
 
 def _timed(fun, *args, **kwargs):
@@ -91,28 +74,22 @@ def _median_of_medians(pass_fn, repeats: int):
     return statistics.median(medians), medians, results
 
 
+def _median_over_calls(fun, calls: list[tuple], repeats: int):
+    """:func:`_median_of_medians` of passes that time ``fun(*args)`` for each ``args`` of
+    ``calls`` (independent calls, no warm start carried between them)."""
+    def one_pass():
+        results, times = [], []
+        for args in calls:
+            out, ms = _timed(fun, *args)
+            results.append(out)
+            times.append(ms)
+        return results, times
+
+    return _median_of_medians(one_pass, repeats)
+
+
 def _tip_distance(fast_tip, base) -> float:
     return math.hypot(fast_tip.x - base.tip_x, fast_tip.y - base.tip_y)
-
-
-def machine_info() -> dict:
-    cpu = platform.processor() or "unknown"
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    try:
-        load = [round(v, 2) for v in os.getloadavg()]
-    except OSError:
-        load = None
-    return {"cpu": cpu, "logical_cpus": os.cpu_count(), "load_average": load,
-            "platform": platform.platform(), "python": platform.python_version(),
-            "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-            "tdcr_model": str(Path(tdcr_model.__file__).resolve().parent)}
 
 
 def _warm_up(design: RobotDesign, frictionless: RobotDesign) -> None:
@@ -128,7 +105,7 @@ def _warm_up(design: RobotDesign, frictionless: RobotDesign) -> None:
 def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict, dict]:
     """Forward warm (from x, and from the previous result) and cold rows; also returns the
     warm fast/baseline results by T1."""
-    kw = _kwargs(design)
+    kw = baseline_kwargs(design)
 
     def warm_pass():
         results, times, x = [], [], np.zeros(3 * design.num_disks)
@@ -171,15 +148,8 @@ def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict, 
                      len(SWEEP_T1), err, "m (tip)", TIP_ERROR_TARGET_M, converged,
                      f"<= {TARGET_MS['forward warm']:g} ms, err <= {TIP_ERROR_TARGET_M:g} m")
 
-    def cold_pass():
-        results, times = [], []
-        for t1 in SWEEP_T1:
-            r, ms = _timed(forward_statics, design, float(t1), 0.0)
-            results.append(r)
-            times.append(ms)
-        return results, times
-
-    fast_ms, fast_passes, fast_cold = _median_of_medians(cold_pass, repeats)
+    fast_ms, fast_passes, fast_cold = _median_over_calls(
+        forward_statics, [(design, float(t1), 0.0) for t1 in SWEEP_T1], repeats)
     subset = list(range(0, len(SWEEP_T1), COLD_BASELINE_STRIDE))
     cold_base, cold_times = [], []
     for k in subset:
@@ -197,7 +167,7 @@ def bench_forward(design: RobotDesign, repeats: int) -> tuple[dict, dict, dict, 
 
 
 def bench_inverse(frictionless: RobotDesign, repeats: int) -> dict:
-    kw = _kwargs(frictionless)
+    kw = baseline_kwargs(frictionless)
     seed = inverse_statics(frictionless, INVERSE_THETA, INVERSE_SEED_TD)
 
     def warm_pass():
@@ -231,18 +201,10 @@ def bench_inverse(frictionless: RobotDesign, repeats: int) -> dict:
 
 
 def bench_stability(design: RobotDesign, by_t1: dict, repeats: int) -> dict:
-    kw = _kwargs(design)
+    kw = baseline_kwargs(design)
     configs = [by_t1[float(t1)][0] for t1 in PROBE_T1]
-
-    def one_pass():
-        results, times = [], []
-        for r in configs:
-            st, ms = _timed(stability, design, r)
-            results.append(st)
-            times.append(ms)
-        return results, times
-
-    fast_ms, fast_passes, fast = _median_of_medians(one_pass, repeats)
+    fast_ms, fast_passes, fast = _median_over_calls(stability, [(design, r) for r in configs],
+                                                    repeats)
     fast_by_t1 = dict(zip((float(t) for t in PROBE_T1), fast, strict=True))
     base_times, rel, agree = [], 0.0, 0
     for t1 in STABILITY_BASELINE_T1:
@@ -264,18 +226,10 @@ def bench_stability(design: RobotDesign, by_t1: dict, repeats: int) -> dict:
 
 
 def bench_stiffness(design: RobotDesign, by_t1: dict, repeats: int) -> dict:
-    kw = _kwargs(design)
+    kw = baseline_kwargs(design)
     configs = [by_t1[float(t1)][0] for t1 in PROBE_T1]
-
-    def one_pass():
-        results, times = [], []
-        for r in configs:
-            k, ms = _timed(tip_stiffness, design, r)
-            results.append(k)
-            times.append(ms)
-        return results, times
-
-    fast_ms, fast_passes, fast = _median_of_medians(one_pass, repeats)
+    fast_ms, fast_passes, fast = _median_over_calls(tip_stiffness,
+                                                    [(design, r) for r in configs], repeats)
     base_times, rel_yy, rel_xx, ok = [], 0.0, 0.0, all(k.ok for k in fast)
     for t1, k in zip(PROBE_T1, fast, strict=True):
         b = by_t1[float(t1)][1]
@@ -320,16 +274,9 @@ def run(repeats: int) -> dict:
 
 
 def format_table(report: dict) -> str:
-    m = report["machine"]
-    lines = [
-        f"TDCR model benchmark ({report['design']}, mu = {report['mu']:g}; median of "
-        f"{report['repeats']} pass medians for the fast model)",
-        f"CPU: {m['cpu']} ({m['logical_cpus']} logical), load average {m['load_average']}",
-        f"Python {m['python']}, numpy {m['numpy']}, scipy {m['scipy']}, numba {m['numba']}; "
-        f"{m['platform']}",
-        f"tdcr_model from {m['tdcr_model']}",
-        "",
-    ]
+    lines = report_head(f"TDCR model benchmark ({report['design']}, mu = {report['mu']:g}; "
+                        f"median of {report['repeats']} pass medians for the fast model)",
+                        report["machine"])
     header = ("figure", "fast (ms)", "baseline (ms)", "speed-up (x)", "target", "pass/fail",
               "error vs baseline")
     body = []
@@ -352,16 +299,8 @@ def format_table(report: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
-    parser.add_argument("--repeats", type=int, default=5,
-                        help="passes per fast measurement (default 5)")
-    args = parser.parse_args(argv)
-    if args.repeats < 1:
-        parser.error("--repeats must be >= 1")
-    report = run(args.repeats)
-    print(json.dumps(report, indent=2) if args.json else format_table(report))
-    return 0
+    parser = bench_parser(__doc__, 5, "passes per fast measurement")
+    return report_main(parser, argv, lambda args: run(args.repeats), format_table)
 
 
 if __name__ == "__main__":
