@@ -33,6 +33,7 @@ __all__ = [
     "RAMP_STEP_ITERATIONS",
     "Linearized",
     "NewtonOutcome",
+    "ResidualFunction",
     "load_ramp",
     "newton",
 ]
