@@ -5,14 +5,14 @@ The multi-start search of the paper's Sec. II.B solves eq. (6) from ``3^n 8^n`` 
 costs a Python round trip per Newton iteration; here the whole batch runs in one compiled kernel
 (numba, parallel over the guesses), calling the same shooting residual and exact Jacobian
 (:func:`tdcr_model.shooting.residual_jacobian` with ``first = 0``, ``s0 = 0`` and the base pose,
-exactly like ``statics._eval``).
+exactly like ``statics.shooting_residual``).
 
-The iteration is the one of ``statics._newton``: full Newton steps on the residual whose
-curvature rows are scaled by EI/ell (``statics._row_scale``), backtracking (step halved up to
-``LINE_SEARCH_STEPS - 1`` times) until the scaled infinity norm decreases, convergence when
-that norm is at most ``RESIDUAL_TOL * max(1, T1 + T2 + |F_e|)``. It is bounded in iterations
-and never raises for a bad guess: a non-finite residual, a singular Jacobian, a failed line
-search or an exception in the kernel just mark that guess as not converged.
+The iteration is the one of :func:`tdcr_model.newton.newton`: full Newton steps on the residual
+whose curvature rows are scaled by EI/ell (``statics.forward_row_scale``), backtracking (step
+halved up to ``LINE_SEARCH_STEPS - 1`` times) until the scaled infinity norm decreases,
+convergence when that norm is at most ``RESIDUAL_TOL * max(1, T1 + T2 + |F_e|)``. It is bounded
+in iterations and never raises for a bad guess: a non-finite residual, a singular Jacobian, a
+failed line search or an exception in the kernel just mark that guess as not converged.
 
 Iterates are also kept inside a box that contains every solution with a margin of 2 (see
 :func:`state_bounds`): a diverging iterate would otherwise reach internal forces and
@@ -28,16 +28,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import JIT_AVAILABLE, njit
 from .design import RobotDesign
+from .jit import JIT_AVAILABLE, njit
 from .shooting import ensure_compiled, residual_jacobian
 from .statics import (
     NO_FORCE,
     RESIDUAL_TOL,
     TipForce,
-    _check_tension,
-    _friction_signs,
-    _row_scale,
+    check_tension,
+    check_tip_force,
+    forward_row_scale,
+    friction_signs,
 )
 
 __all__ = ["LINE_SEARCH_STEPS", "MAX_ITERATIONS", "BatchResult", "newton_batch", "newton_one",
@@ -57,8 +58,9 @@ except ImportError:  # pragma: no cover
 #: Newton iterations per guess.
 MAX_ITERATIONS = 40
 #: Step lengths tried per Newton iteration (1, 1/2, ..., 1/128) before the line search gives up.
-#: statics._newton tries 12 (down to 1/2048); 8 found the same configurations in every case
-#: tried (n = 2, 3; several tensions), with fewer converged duplicates, 25-30 % faster.
+#: newton.newton tries newton.LINE_SEARCH_STEPS = 12 (down to 1/2048); 8 found the same
+#: configurations in every case tried (n = 2, 3; several tensions), with fewer converged
+#: duplicates, 25-30 % faster.
 LINE_SEARCH_STEPS = 8
 #: Guesses handed to a thread at a time (dynamic scheduling: guesses differ a lot in cost).
 CHUNK_SIZE = 8
@@ -297,10 +299,9 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
 
     t_start = time.perf_counter()
     ensure_compiled()
-    t1 = _check_tension("t1", t1)
-    t2 = _check_tension("t2", t2)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
+    t1 = check_tension("t1", t1)
+    t2 = check_tension("t2", t2)
+    check_tip_force(tip_force)
     for name, value, low in (("max_iterations", max_iterations, 0),
                              ("line_search_steps", line_search_steps, 1)):
         if isinstance(value, bool) or not isinstance(value, int) or value < low:
@@ -312,7 +313,7 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
     if X0.ndim != 2 or X0.shape[1] != 3 * n:
         raise ValueError(f"guesses must have shape (N, {3 * n}) for n = {n}, got {X0.shape}")
     X0 = np.ascontiguousarray(X0)
-    signs = _friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
     fx, fy = tip_force.vector
     tol = RESIDUAL_TOL * max(1.0, t1 + t2 + tip_force.magnitude_n)
     n_max, u_max = state_bounds(design, t1, t2, tip_force)
@@ -320,7 +321,7 @@ def solve_batch(design: RobotDesign, t1: float, t2: float, guesses,
     u_lim = 2.0 * u_max + 1.0 / design.length_m
     args = (X0, n, design.segment_length_m, design.bending_stiffness, t1, t2, fx, fy,
             design.hole_distance_m, design.friction_coefficient, signs[0], signs[1],
-            _row_scale(design), tol, max_iterations, line_search_steps, n_lim, u_lim)
+            forward_row_scale(design), tol, max_iterations, line_search_steps, n_lim, u_lim)
     if X0.shape[0] == 0:
         X, conv = np.zeros((0, 3 * n)), np.zeros(0, dtype=bool)
         iters, resn = np.zeros(0, dtype=np.int64), np.zeros(0)

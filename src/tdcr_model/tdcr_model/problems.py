@@ -20,15 +20,17 @@ import numpy as np
 
 from .design import RobotDesign
 from .shooting import N_PARAMS
-from .stability import _disk_states, euler_critical_tension, stability
+from .stability import stability
 from .statics import (
     HOLE_COLLISION_FRACTION,
     RESIDUAL_TOL,
     TENSION_TOL,
     TipForce,
-    _eval,
-    _friction_signs,
-    _row_scale,
+    disk_states,
+    forward_row_scale,
+    friction_signs,
+    inverse_row_scale,
+    shooting_residual,
 )
 
 __all__ = ["FORWARD_PARAMETERS", "INVERSE_PARAMETERS", "ForwardProblem", "InverseProblem"]
@@ -40,7 +42,7 @@ INVERSE_PARAMETERS = ("total-tension", "theta")
 
 def _chord_vectors(design: RobotDesign, x: np.ndarray, rd: float) -> np.ndarray:
     """Vectors A_{j,i} - A_{j,i-1} (2, n, 2) between consecutive tendon holes."""
-    disks = _disk_states(design, x)
+    disks = disk_states(design, x)
     n = design.num_disks
     out = np.zeros((2, n, 2))
     for j, sig in enumerate((1.0, -1.0)):
@@ -54,9 +56,26 @@ def _chord_vectors(design: RobotDesign, x: np.ndarray, rd: float) -> np.ndarray:
 
 
 class _Base:
+    """What both problems share: the varied parameter's check, the tip force, the scales."""
+
     design: RobotDesign
     stability_nodes: int = 20
     boundary_name = "negative tension"
+
+    def __init__(self, design: RobotDesign, vary: str, allowed: tuple[str, ...],
+                 tip_force: TipForce | None, size: int):
+        if vary not in allowed:
+            raise ValueError(f"vary must be one of {', '.join(allowed)}, got {vary!r}")
+        self.design = design
+        self.vary = vary
+        self.tip_force = tip_force or TipForce()
+        self.size = size
+        # typical magnitudes: 1/ell for the curvatures, T_BP for the forces and tensions
+        t_bp = design.critical_tension_n
+        ys = np.full(size, t_bp)
+        ys[0:3 * design.num_disks:3] = 1.0 / design.segment_length_m
+        self.y_scale = ys
+        self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
 
     def stop_reason(self, previous: dict | None, current: dict) -> str | None:
         return self._collision(previous, current)
@@ -88,25 +107,13 @@ class ForwardProblem(_Base):
 
     def __init__(self, design: RobotDesign, vary: str, t1: float = 0.0, t2: float = 0.0,
                  tip_force: TipForce | None = None, friction_sign="pulling"):
-        if vary not in FORWARD_PARAMETERS:
-            raise ValueError(f"vary must be one of {', '.join(FORWARD_PARAMETERS)}, got {vary!r}")
-        self.design = design
-        self.vary = vary
+        super().__init__(design, vary, FORWARD_PARAMETERS, tip_force, 3 * design.num_disks)
         self.t1, self.t2 = float(t1), float(t2)
-        self.tip_force = tip_force or TipForce()
         bend = 1.0 if (vary != "tension-2" and (vary == "tension-1" or t1 >= t2)) else -1.0
-        self.signs = _friction_signs(friction_sign, bend)
-        self.size = 3 * design.num_disks
-        self.row_scale = _row_scale(design)
-        t_bp = euler_critical_tension(design)
-        ys = np.empty(self.size)
-        ys[0::3] = 1.0 / design.segment_length_m
-        ys[1::3] = t_bp
-        ys[2::3] = t_bp
-        self.y_scale = ys
+        self.signs = friction_signs(friction_sign, bend)
+        self.row_scale = forward_row_scale(design)
         self.lam_scale = {"disk-radius": design.hole_distance_m,
-                          "friction": 0.1}.get(vary, t_bp)
-        self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
+                          "friction": 0.1}.get(vary, design.critical_tension_n)
 
     # parameter map -------------------------------------------------------------
     def loads(self, lam: float):
@@ -148,17 +155,19 @@ class ForwardProblem(_Base):
     # protocol ------------------------------------------------------------------
     def linearize(self, y, lam):
         (t1, t2, fx, fy, rd, mu), d = self.loads(lam)
-        res, jac, _, _, _, _ = _eval(self.design, y, t1, t2, fx, fy, self.signs, True, rd, mu)
+        res, jac, _, _, _, _ = shooting_residual(self.design, y, t1, t2, fx, fy, self.signs,
+                                                 True, rd, mu)
         m = self.size
         return res, jac[:, :m], jac[:, m:] @ d
 
     def residual(self, y, lam):
         (t1, t2, fx, fy, rd, mu), _ = self.loads(lam)
-        return _eval(self.design, y, t1, t2, fx, fy, self.signs, False, rd, mu)[0]
+        return shooting_residual(self.design, y, t1, t2, fx, fy, self.signs, False, rd, mu)[0]
 
     def monitor(self, y, lam) -> dict:
         (t1, t2, fx, fy, rd, mu), _ = self.loads(lam)
-        _, _, tip, _, tens, _ = _eval(self.design, y, t1, t2, fx, fy, self.signs, False, rd, mu)
+        _, _, tip, _, tens, _ = shooting_residual(self.design, y, t1, t2, fx, fy, self.signs,
+                                                  False, rd, mu)
         return {"theta_tip": float(tip[0]), "tip_x": float(tip[1]), "tip_y": float(tip[2]),
                 "tensions": (t1, t2), "segment_tensions": tens,
                 "chords": _chord_vectors(self.design, y, rd)}
@@ -178,39 +187,25 @@ class InverseProblem(_Base):
     def __init__(self, design: RobotDesign, vary: str, theta_d: float = 0.0,
                  total_tension: float = 0.0, tip_force: TipForce | None = None,
                  friction_sign="pulling"):
-        if vary not in INVERSE_PARAMETERS:
-            raise ValueError(f"vary must be one of {', '.join(INVERSE_PARAMETERS)}, got {vary!r}")
-        self.design = design
-        self.vary = vary
+        super().__init__(design, vary, INVERSE_PARAMETERS, tip_force, 3 * design.num_disks + 2)
         self.theta_d, self.total_tension = float(theta_d), float(total_tension)
-        self.tip_force = tip_force or TipForce()
-        self.signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
-        n3 = 3 * design.num_disks
-        self.size = n3 + 2
-        t_bp = euler_critical_tension(design)
-        self.row_scale = np.concatenate([_row_scale(design),
-                                         [design.bending_stiffness / design.segment_length_m,
-                                          1.0]])
-        ys = np.empty(self.size)
-        ys[0:n3:3] = 1.0 / design.segment_length_m
-        ys[1:n3:3] = t_bp
-        ys[2:n3:3] = t_bp
-        ys[n3:] = t_bp
-        self.y_scale = ys
-        self.lam_scale = t_bp if vary == "total-tension" else 1.0
-        self.tol = RESIDUAL_TOL * max(1.0, 2.0 * t_bp)
+        self.signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+        self.row_scale = inverse_row_scale(design)
+        self.lam_scale = design.critical_tension_n if vary == "total-tension" else 1.0
 
-    def _targets(self, lam):
+    def targets(self, lam: float) -> tuple[float, float]:
+        """(theta_d (rad), T_d (N)) at the parameter value ``lam``: the varied one is lam, the
+        other the problem's fixed value."""
         if self.vary == "total-tension":
             return self.theta_d, lam
         return lam, self.total_tension
 
     def linearize(self, y, lam):
-        theta_d, total = self._targets(lam)
+        theta_d, total = self.targets(lam)
         n3 = self.size - 2
         fx, fy = self.tip_force.vector
-        res, jac, tip, dtip, _, _ = _eval(self.design, y[:n3], y[n3], y[n3 + 1], fx, fy,
-                                          self.signs, True)
+        res, jac, tip, dtip, _, _ = shooting_residual(self.design, y[:n3], y[n3], y[n3 + 1],
+                                                      fx, fy, self.signs, True)
         r = np.concatenate([res, [tip[0] - theta_d, y[n3] + y[n3 + 1] - total]])
         J = np.zeros((self.size, self.size))
         J[:n3, :n3] = jac[:, :n3]
@@ -224,8 +219,8 @@ class InverseProblem(_Base):
     def monitor(self, y, lam) -> dict:
         n3 = self.size - 2
         fx, fy = self.tip_force.vector
-        _, _, tip, _, tens, _ = _eval(self.design, y[:n3], y[n3], y[n3 + 1], fx, fy,
-                                      self.signs, False)
+        _, _, tip, _, tens, _ = shooting_residual(self.design, y[:n3], y[n3], y[n3 + 1], fx,
+                                                  fy, self.signs, False)
         return {"theta_tip": float(tip[0]), "tip_x": float(tip[1]), "tip_y": float(tip[2]),
                 "tensions": (float(y[n3]), float(y[n3 + 1])), "segment_tensions": tens,
                 "chords": _chord_vectors(self.design, y[:n3], self.design.hole_distance_m)}

@@ -1,9 +1,10 @@
 """Forward and inverse statics of a planar TDCR by shooting, eqs. (1)-(8).
 
 Frames and signs: see :mod:`tdcr_model.design`. The shooting residual and its exact
-Jacobian live in :mod:`tdcr_model.shooting`; this module adds the Newton solver, the cold-start
-load ramp, result objects, and the public problem interface that continuation builds on
-(:func:`forward_residual`, :func:`inverse_residual`).
+Jacobian live in :mod:`tdcr_model.shooting`, the Newton solver and the load ramp in
+:mod:`tdcr_model.newton`; this module adds the cold-start ramps of the statics, result objects,
+and the public problem interface that continuation builds on (:func:`forward_residual`,
+:func:`inverse_residual`).
 
 Forward statics (eq. (6)): given the tendon tensions T1, T2 >= 0 (N, applied at the base) and the
 tip force, find ``x = [u(s_i^+), n_x(s_i^+), n_y(s_i^+)]_{i=0..n-1}`` with ``g_F(x) = 0``.
@@ -23,7 +24,8 @@ from functools import cached_property
 import numpy as np
 
 from .design import RobotDesign
-from .rod import flow_samples, steps_for
+from .newton import NewtonOutcome, load_ramp, newton
+from .rod import flow, flow_samples, steps_for
 from .shooting import N_PARAMS, PARAMS, ensure_compiled, residual_jacobian
 
 __all__ = [
@@ -33,11 +35,19 @@ __all__ = [
     "StaticsResult",
     "TipForce",
     "TipPose",
+    "check_tension",
+    "check_tip_force",
+    "disk_states",
     "forward_residual",
+    "forward_row_scale",
     "forward_statics",
+    "friction_signs",
     "inverse_residual",
+    "inverse_row_scale",
     "inverse_statics",
     "minimum_total_tension",
+    "sample_backbone",
+    "shooting_residual",
     "straight_state",
 ]
 
@@ -54,6 +64,21 @@ TIME_LIMIT_S = 1.0
 TENSION_TOL = 1e-9
 #: A chord shorter than this fraction of the subsegment length counts as colliding holes.
 HOLE_COLLISION_FRACTION = 1e-2
+#: First step of the cold forward load ramp: this fraction of the subsegment's Euler load T_BP
+#: (eq. (13), :attr:`RobotDesign.critical_tension_n`) per step. T_BP is the load scale on which
+#: the branch from the straight rod changes character (the straight rod buckles there); a
+#: quarter of it keeps the tangent predictor well inside that scale, and the ramp's step
+#: control (:mod:`tdcr_model.newton`) grows the step after easy corrections.
+RAMP_FIRST_STEP_PER_T_BP = 0.25
+#: Smallest first step of a cold ramp (fraction of the full load), so that a load far above
+#: T_BP or a large theta_d does not start with a needlessly small step.
+RAMP_FIRST_STEP_MIN = 0.05
+#: First step of the cold inverse ramp: about this change of theta_d per step (rad), a bend the
+#: tangent predictor follows from the straight rod (the same role as RAMP_FIRST_STEP_PER_T_BP).
+RAMP_FIRST_ANGLE_STEP_RAD = 0.25
+#: :func:`minimum_total_tension` starts from the inverse solution at this fraction of T_BP: a
+#: moderate T_d below the buckling load, reached by the cold inverse ramp.
+MINIMUM_TENSION_START_PER_T_BP = 0.5
 
 
 # --------------------------------------------------------------------------- value objects
@@ -218,7 +243,9 @@ class InverseResult:
 
 
 # --------------------------------------------------------------------------- input checks
-def _check_tension(name: str, value: float, allow_negative: bool = False) -> float:
+def check_tension(name: str, value: float, allow_negative: bool = False) -> float:
+    """``value`` as a float tension (N); ValueError naming ``name`` unless it is a finite
+    number, >= 0 unless ``allow_negative``."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
         raise ValueError(f"{name} must be a number (N), got {value!r}")
     value = float(value)
@@ -238,7 +265,21 @@ def _check_angle(name: str, value: float) -> float:
     return value
 
 
-def _friction_signs(friction_sign, bend_sign: float = 1.0) -> tuple[float, float]:
+def check_tip_force(tip_force) -> TipForce:
+    """``tip_force`` itself; ValueError unless it is a :class:`TipForce`."""
+    if not isinstance(tip_force, TipForce):
+        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
+    return tip_force
+
+
+def _check_loads(tip_force, friction_sign, bend_sign: float) -> tuple[float, float]:
+    """The solvers' checks of the loads: the tip force (:func:`check_tip_force`) and the
+    friction signs, resolved with the bend direction (:func:`friction_signs`), returned."""
+    check_tip_force(tip_force)
+    return friction_signs(friction_sign, bend_sign)
+
+
+def friction_signs(friction_sign, bend_sign: float = 1.0) -> tuple[float, float]:
     """Signs of mu' in eq. (4) for tendons 1 and 2.
 
     Numbers are taken literally (the paper's convention, Fig. 12: mu' = +mu makes the tension
@@ -283,9 +324,18 @@ def _check_x(design: RobotDesign, x0, size: int, name: str = "x0") -> np.ndarray
 _EMPTY = np.zeros(1)
 
 
-def _eval(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float, fy: float,
-          signs: tuple[float, float], want_jac: bool, rd: float | None = None,
-          mu: float | None = None):
+def shooting_residual(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float,
+                      fy: float, signs: tuple[float, float], want_jac: bool,
+                      rd: float | None = None, mu: float | None = None):
+    """g_F of eq. (6) at ``x`` from the base pose, without input checks (the hot path).
+
+    Returns the tuple of :func:`tdcr_model.shooting.residual_jacobian`: ``(residual (3n,),
+    jacobian (3n, 3n + 6) with the parameter columns of PARAMS after the unknowns, tip
+    [theta, x, y](L), its derivative (3, 3n + 6), segment_tensions (2, n), chord (2, n))``;
+    the derivatives only when ``want_jac``. ``rd`` and ``mu`` replace the design's hole
+    distance and friction coefficient (continuation in those parameters); ``signs`` are the
+    resolved signs of mu' (:func:`friction_signs`).
+    """
     n = design.num_disks
     fix = np.zeros(n)
     return residual_jacobian(
@@ -295,17 +345,25 @@ def _eval(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float, f
         design.friction_coefficient if mu is None else mu, signs[0], signs[1], want_jac)
 
 
-def _row_scale(design: RobotDesign) -> np.ndarray:
+def forward_row_scale(design: RobotDesign) -> np.ndarray:
     """Scale the curvature rows (1/m) by EI/ell so every row is a force (N)."""
     w = np.ones(3 * design.num_disks)
     w[0::3] = design.bending_stiffness / design.segment_length_m
     return w
 
 
+def inverse_row_scale(design: RobotDesign) -> np.ndarray:
+    """Row scale of g_I, eq. (8): that of g_F, then EI/ell for the tip-angle row (rad) and 1
+    for the total-tension row (N), so every row is a force (N)."""
+    return np.concatenate([forward_row_scale(design),
+                           [design.bending_stiffness / design.segment_length_m, 1.0]])
+
+
 def _forward_lin(design: RobotDesign, x: np.ndarray, t1: float, t2: float, fx: float,
                  fy: float, signs: tuple[float, float], jacobian: bool) -> Linearization:
     """g_F without input checks (the solvers' hot path)."""
-    res, jac, tip, dtip, tens, chord = _eval(design, x, t1, t2, fx, fy, signs, jacobian)
+    res, jac, tip, dtip, tens, chord = shooting_residual(design, x, t1, t2, fx, fy, signs,
+                                                         jacobian)
     m = 3 * design.num_disks
     return Linearization(res, jac[:, :m], jac[:, m:], tip, dtip[:, :m], dtip[:, m:], tens, chord,
                          jacobian)
@@ -317,7 +375,8 @@ def _inverse_lin(design: RobotDesign, y: np.ndarray, theta_d: float, total_tensi
     """g_I without input checks (the solvers' hot path)."""
     n3 = 3 * design.num_disks
     x, t1, t2 = y[:n3], y[n3], y[n3 + 1]
-    res, jac, tip, dtip, tens, chord = _eval(design, x, t1, t2, fx, fy, signs, jacobian)
+    res, jac, tip, dtip, tens, chord = shooting_residual(design, x, t1, t2, fx, fy, signs,
+                                                         jacobian)
     r = np.empty(n3 + 2)
     r[:n3] = res
     r[n3] = tip[0] - theta_d
@@ -349,10 +408,10 @@ def forward_residual(design: RobotDesign, x, t1: float, t2: float,
     Tensions may be negative here (continuation may cross zero); the solvers reject them.
     """
     x = _check_x(design, x, 3 * design.num_disks, "x")
-    t1 = _check_tension("t1", t1, allow_negative=True)
-    t2 = _check_tension("t2", t2, allow_negative=True)
+    t1 = check_tension("t1", t1, allow_negative=True)
+    t2 = check_tension("t2", t2, allow_negative=True)
     fx, fy = tip_force.vector
-    return _forward_lin(design, x, t1, t2, fx, fy, _friction_signs(friction_sign), jacobian)
+    return _forward_lin(design, x, t1, t2, fx, fy, friction_signs(friction_sign), jacobian)
 
 
 def inverse_residual(design: RobotDesign, y, theta_d: float, total_tension: float,
@@ -366,10 +425,10 @@ def inverse_residual(design: RobotDesign, y, theta_d: float, total_tension: floa
     """
     y = _check_x(design, y, 3 * design.num_disks + 2, "y")
     theta_d = _check_angle("theta_d", theta_d)
-    total_tension = _check_tension("total_tension", total_tension, allow_negative=True)
+    total_tension = check_tension("total_tension", total_tension, allow_negative=True)
     fx, fy = tip_force.vector
     return _inverse_lin(design, y, theta_d, total_tension, fx, fy,
-                        _friction_signs(friction_sign), jacobian)
+                        friction_signs(friction_sign), jacobian)
 
 
 def straight_state(design: RobotDesign, total_tension: float, axial_compression: float = 0.0):
@@ -381,111 +440,6 @@ def straight_state(design: RobotDesign, total_tension: float, axial_compression:
     x = np.zeros(3 * design.num_disks)
     x[2::3] = -(total_tension + axial_compression)
     return x
-
-
-# --------------------------------------------------------------------------- Newton
-@dataclass
-class _NewtonOutcome:
-    y: np.ndarray
-    converged: bool
-    iterations: int
-    residual: float
-    message: str
-    lin: Linearization | None
-    jac_lin: Linearization | None = None
-
-
-def _newton(fun, y0: np.ndarray, scale: np.ndarray, tol: float, max_iter: int,
-            deadline: float, final_jacobian: bool = False) -> _NewtonOutcome:
-    """Newton's method on the scaled residual, damped by backtracking far from the solution.
-
-    When the observed quadratic convergence predicts that the next iterate meets ``tol``, that
-    iterate is evaluated without derivatives (the returned ``jac_lin`` then holds the last
-    Jacobian, one iterate earlier). ``final_jacobian`` re-evaluates it at the solution.
-    """
-    y = y0.copy()
-    lin = fun(y, True)
-    if not np.all(np.isfinite(lin.residual)):
-        return _NewtonOutcome(y, False, 0, math.inf, "residual not finite at the initial guess",
-                              lin, lin)
-    norm = float(np.max(np.abs(lin.residual * scale)))
-    jac_lin, prev_norm, it = lin, math.inf, 0
-    while True:
-        if norm <= tol:
-            if final_jacobian and not lin.has_jacobian:
-                lin = jac_lin = fun(y, True)
-            return _NewtonOutcome(y, True, it, norm, "converged", lin, jac_lin)
-        if it >= max_iter:
-            return _NewtonOutcome(y, False, it, norm, "iteration limit reached", lin, jac_lin)
-        if time.perf_counter() > deadline:
-            return _NewtonOutcome(y, False, it, norm, "time limit reached", lin, jac_lin)
-        if not lin.has_jacobian:
-            lin = jac_lin = fun(y, True)
-        it += 1
-        try:
-            step = np.linalg.solve(lin.jacobian, -lin.residual)
-        except np.linalg.LinAlgError:
-            return _NewtonOutcome(y, False, it - 1, norm, "singular Jacobian", lin, jac_lin)
-        if not np.all(np.isfinite(step)):
-            return _NewtonOutcome(y, False, it - 1, norm, "singular Jacobian", lin, jac_lin)
-        # quadratic model norm_next ~ c norm^2, c from the last contraction
-        c = norm / prev_norm**2 if math.isfinite(prev_norm) and prev_norm > 0 else math.inf
-        last = c * norm * norm < 0.01 * tol
-        alpha = 1.0
-        for _ in range(12):
-            y_try = y + alpha * step
-            lin_try = fun(y_try, not last)
-            norm_try = float(np.max(np.abs(lin_try.residual * scale)))
-            if math.isfinite(norm_try) and (norm_try < norm or norm_try <= tol):
-                break
-            alpha *= 0.5
-            last = False
-        else:
-            return _NewtonOutcome(y, False, it, norm, "line search failed", lin, jac_lin)
-        y, lin, prev_norm, norm = y_try, lin_try, norm, norm_try
-        if lin.has_jacobian:
-            jac_lin = lin
-
-
-def _ramp(fun_at, tangent_at, y_start: np.ndarray, scale: np.ndarray, tol: float,
-          deadline: float, first_step: float) -> _NewtonOutcome:
-    """Natural-parameter continuation lam: 0 -> 1 with a tangent predictor and step control.
-
-    ``fun_at(lam)`` returns the residual function at lam; ``tangent_at(lam, lin)`` returns
-    dy/dlam from the linearization. Intermediate steps use a looser tolerance.
-    """
-    lam, y, step = 0.0, y_start.copy(), first_step
-    total_it = 0
-    lin = fun_at(0.0)(y, True)
-    while True:
-        if time.perf_counter() > deadline:
-            return _NewtonOutcome(y, False, total_it, math.inf, "time limit reached in the load "
-                                  "ramp", lin)
-        target = min(1.0, lam + step)
-        try:
-            dy = tangent_at(lam, lin)
-        except np.linalg.LinAlgError:
-            dy = np.zeros_like(y)
-        if not np.all(np.isfinite(dy)):
-            dy = np.zeros_like(y)
-        guess = y + (target - lam) * dy
-        last = target >= 1.0
-        out = _newton(fun_at(target), guess, scale, tol if last else max(tol, 1e-7), 12,
-                      deadline, final_jacobian=True)
-        total_it += out.iterations
-        if out.converged:
-            lam, y, lin = target, out.y, out.lin
-            if last:
-                out.iterations = total_it
-                return out
-            if out.iterations <= 4:
-                step = min(2.0 * step, 1.0)
-        else:
-            step *= 0.5
-            if step < 1e-4:
-                return _NewtonOutcome(y, False, total_it, out.residual,
-                                      f"load ramp stalled at {lam:.4f} of the load ({out.message})",
-                                      lin)
 
 
 def _predict(prev, design: RobotDesign, signs, dparams: np.ndarray, size: int) -> np.ndarray:
@@ -507,11 +461,20 @@ def _predict(prev, design: RobotDesign, signs, dparams: np.ndarray, size: int) -
     return guess if np.all(np.isfinite(guess)) else y.copy()
 
 
+def _ramp_tangent(direction: np.ndarray):
+    """``tangent_at(lam, lin)`` for :func:`~tdcr_model.newton.load_ramp` along the load path
+    ``p(lam) = p0 + lam direction`` (``direction`` in the order of PARAMS for g_F, with the
+    tension columns read as (theta_d, T_d) for g_I): ``dy/dlam = -J^-1 (dg/dp) direction``."""
+    def tangent_at(lam, lin):
+        return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
+    return tangent_at
+
+
 # --------------------------------------------------------------------------- forward statics
 def _first_ramp_step(design: RobotDesign, load: float) -> float:
     """Initial ramp fraction: about a quarter of the subsegment's Euler load per step."""
-    t_bp = design.bending_stiffness * math.pi**2 / design.segment_length_m**2
-    return min(1.0, max(0.05, 0.25 * t_bp / max(load, 1e-12)))
+    return min(1.0, max(RAMP_FIRST_STEP_MIN,
+                        RAMP_FIRST_STEP_PER_T_BP * design.critical_tension_n / max(load, 1e-12)))
 
 
 def forward_statics(design: RobotDesign, t1: float, t2: float,
@@ -535,7 +498,7 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
     friction_sign : str, float or (float, float)
         ``'pulling'`` (default: friction opposes the tendons being pulled, resolved with the
         bend direction T1 >= T2 -> towards +x0), ``'releasing'``, or the literal sign of mu'
-        in eq. (4) per tendon or for both (see :func:`_friction_signs`); irrelevant when
+        in eq. (4) per tendon or for both (see :func:`friction_signs`); irrelevant when
         mu = 0.
     samples_per_segment : int
         Backbone samples per subsegment for :attr:`StaticsResult.backbone`.
@@ -549,17 +512,15 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
     """
     ensure_compiled()
     t_start = time.perf_counter()
-    t1 = _check_tension("t1", t1)
-    t2 = _check_tension("t2", t2)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    signs = _friction_signs(friction_sign, 1.0 if t1 >= t2 else -1.0)
+    t1 = check_tension("t1", t1)
+    t2 = check_tension("t2", t2)
+    signs = _check_loads(tip_force, friction_sign, 1.0 if t1 >= t2 else -1.0)
     if not isinstance(samples_per_segment, int) or samples_per_segment < 1:
         raise ValueError(f"samples_per_segment must be an integer >= 1, got "
                          f"{samples_per_segment!r}")
     fx, fy = tip_force.vector
     load = t1 + t2 + tip_force.magnitude_n
-    scale = _row_scale(design)
+    scale = forward_row_scale(design)
     tol = RESIDUAL_TOL * max(1.0, load)
     deadline = t_start + time_limit_s
     n3 = 3 * design.num_disks
@@ -574,22 +535,18 @@ def forward_statics(design: RobotDesign, t1: float, t2: float,
                                                       fx - x0.tip_force.vector[0],
                                                       fy - x0.tip_force.vector[1], 0.0, 0.0]),
                          n3)
-        out = _newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
     elif x0 is not None:
-        out = _newton(fun_at(1.0), _check_x(design, x0, n3), scale, tol, MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), _check_x(design, x0, n3), scale, tol, MAX_ITERATIONS, deadline)
     else:
-        direction = np.array([t1, t2, fx, fy, 0.0, 0.0])
-
-        def tangent_at(lam, lin):
-            return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
-
-        out = _ramp(fun_at, tangent_at, np.zeros(n3), scale, tol, deadline,
-                    _first_ramp_step(design, load))
+        tangent_at = _ramp_tangent(np.array([t1, t2, fx, fy, 0.0, 0.0]))
+        out = load_ramp(fun_at, tangent_at, np.zeros(n3), scale, tol, deadline,
+                        _first_ramp_step(design, load))
     return _forward_result(design, (t1, t2), tip_force, signs, out, samples_per_segment,
                            time.perf_counter() - t_start)
 
 
-def _forward_result(design, tensions, tip_force, signs, out: _NewtonOutcome,
+def _forward_result(design, tensions, tip_force, signs, out: NewtonOutcome,
                     samples_per_segment: int, wall: float) -> StaticsResult:
     lin = out.lin
     x = out.y[:3 * design.num_disks].copy()
@@ -633,6 +590,20 @@ def sample_backbone(design: RobotDesign, x, samples_per_segment: int = 20) -> Ba
                     curvature=z[:, 3].copy())
 
 
+def disk_states(design: RobotDesign, x: np.ndarray):
+    """States at the disks of the configuration ``x``: (n, 4), row i - 1 = [theta, p_x, p_y,
+    u(s_i^-)] at disk i = 1..n (base frame; u just below the disk)."""
+    n, ell, ei = design.num_disks, design.segment_length_m, design.bending_stiffness
+    out = np.zeros((n, 4))
+    th = px = py = 0.0
+    for i in range(n):
+        u0, nx, ny = x[3 * i:3 * i + 3]
+        z = flow(th, px, py, u0, nx, ny, ell, ei, steps_for(u0, nx, ny, ell, ei))
+        out[i] = z
+        th, px, py = z[0], z[1], z[2]
+    return out
+
+
 # --------------------------------------------------------------------------- inverse statics
 def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
                     tip_force: TipForce = NO_FORCE, y0=None, friction_sign="pulling",
@@ -648,14 +619,11 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
     ensure_compiled()
     t_start = time.perf_counter()
     theta_d = _check_angle("theta_d", theta_d)
-    total_tension = _check_tension("total_tension", total_tension)
-    if not isinstance(tip_force, TipForce):
-        raise ValueError(f"tip_force must be a TipForce, got {tip_force!r}")
-    signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+    total_tension = check_tension("total_tension", total_tension)
+    signs = _check_loads(tip_force, friction_sign, 1.0 if theta_d <= 0 else -1.0)
     n3 = 3 * design.num_disks
     fx, fy = tip_force.vector
-    scale = np.concatenate([_row_scale(design), [design.bending_stiffness
-                                                 / design.segment_length_m, 1.0]])
+    scale = inverse_row_scale(design)
     tol = RESIDUAL_TOL * max(1.0, total_tension + tip_force.magnitude_n)
     deadline = t_start + time_limit_s
 
@@ -670,20 +638,17 @@ def inverse_statics(design: RobotDesign, theta_d: float, total_tension: float,
         guess = _predict(y0, design, signs,
                          np.array([theta_d - y0.theta_d, total_tension - y0.total_tension,
                                    fx - pf[0], fy - pf[1], 0.0, 0.0]), n3 + 2)
-        out = _newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), guess, scale, tol, MAX_ITERATIONS, deadline)
     elif y0 is not None:
-        out = _newton(fun_at(1.0), _check_x(design, y0, n3 + 2, "y0"), scale, tol,
-                      MAX_ITERATIONS, deadline)
+        out = newton(fun_at(1.0), _check_x(design, y0, n3 + 2, "y0"), scale, tol,
+                     MAX_ITERATIONS, deadline)
     else:
-        direction = np.array([theta_d, 0.0, fx, fy, 0.0, 0.0])
-
-        def tangent_at(lam, lin):
-            return np.linalg.solve(lin.jacobian, -lin.parameters @ direction)
-
+        tangent_at = _ramp_tangent(np.array([theta_d, 0.0, fx, fy, 0.0, 0.0]))
         start = np.concatenate([straight_state(design, total_tension),
                                 [total_tension / 2, total_tension / 2]])
-        first = min(1.0, max(0.05, 0.25 / max(abs(theta_d), 1e-9)))
-        out = _ramp(fun_at, tangent_at, start, scale, tol, deadline, first)
+        first = min(1.0, max(RAMP_FIRST_STEP_MIN,
+                             RAMP_FIRST_ANGLE_STEP_RAD / max(abs(theta_d), 1e-9)))
+        out = load_ramp(fun_at, tangent_at, start, scale, tol, deadline, first)
     y = out.y
     t1, t2 = float(y[n3]), float(y[n3 + 1])
     config = _forward_result(design, (t1, t2), tip_force, signs, out, samples_per_segment,
@@ -723,15 +688,14 @@ def minimum_total_tension(design: RobotDesign, theta_d: float,
         raise ValueError("theta_d must be non-zero: the straight rod needs no tension")
     n3 = 3 * design.num_disks
     slack = n3 + 1 if theta_d < 0 else n3  # index of the slack tension in y
-    t_bp = design.bending_stiffness * math.pi**2 / design.segment_length_m**2
-    start = inverse_statics(design, theta_d, 0.5 * t_bp, tip_force, None, friction_sign,
-                            time_limit_s=time_limit_s)
+    t_bp = design.critical_tension_n
+    start = inverse_statics(design, theta_d, MINIMUM_TENSION_START_PER_T_BP * t_bp, tip_force,
+                            None, friction_sign, time_limit_s=time_limit_s)
     if not start.converged:
         return start
-    signs = _friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
+    signs = friction_signs(friction_sign, 1.0 if theta_d <= 0 else -1.0)
     fx, fy = tip_force.vector
-    scale = np.concatenate([_row_scale(design), [design.bending_stiffness
-                                                 / design.segment_length_m, 1.0]])
+    scale = inverse_row_scale(design)
 
     def fun(y, jac=True):
         lin = _inverse_lin(design, y, theta_d, 0.0, fx, fy, signs, jac)
@@ -744,7 +708,7 @@ def minimum_total_tension(design: RobotDesign, theta_d: float,
                              lin.tip_parameters, lin.segment_tensions, lin.chord,
                              lin.has_jacobian)
 
-    out = _newton(fun, start.y, scale, RESIDUAL_TOL * max(1.0, t_bp), MAX_ITERATIONS,
+    out = newton(fun, start.y, scale, RESIDUAL_TOL * max(1.0, t_bp), MAX_ITERATIONS,
                   t_start + time_limit_s)
     y = out.y
     t1, t2 = float(y[n3]), float(y[n3 + 1])

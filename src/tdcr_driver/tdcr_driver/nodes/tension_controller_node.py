@@ -64,7 +64,6 @@ from tdcr_model.nodes.diagnostics import DIAGNOSTICS_TOPIC, diagnostics
 from tdcr_model.nodes.runner import spin_node
 from tdcr_model.ros_convert import TENDON_NAMES, tensions_from_joint_state
 from tdcr_model.ros_params import declare_design_parameters, design_from_node
-from tdcr_model.stability import euler_critical_tension
 
 from ..pi_controller import PIGains, SetpointValidator, TensionPairPI, TensionPI
 
@@ -107,7 +106,7 @@ class TensionControllerNode(Node):
         self._declare_parameters()
         gp = self.get_parameter
         self.design = design_from_node(self)
-        self.critical_tension_n = euler_critical_tension(self.design)
+        self.critical_tension_n = self.design.critical_tension_n
         self.gains = self._gains_from({})
         # per-tendon PIs for the start-up (one tendon at a time), the pair once running
         self.pis = [TensionPI(self.gains), TensionPI(self.gains)]

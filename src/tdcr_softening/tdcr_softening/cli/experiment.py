@@ -54,7 +54,6 @@ from tdcr_model.cli_support import finite, nonnegative, positive, positive_integ
 from tdcr_model.design import PRESETS, RobotDesign
 from tdcr_model.graph import NAMESPACE, NODES, rig_graph
 from tdcr_model.ros_params import DESIGN_PREFIX, design_parameter_names
-from tdcr_model.stability import euler_critical_tension
 from tdcr_msgs_py.msg import SofteningCommand
 from tdcr_msgs_py.srv import SetSofteningCommand
 
@@ -180,7 +179,7 @@ class _Session(GraphClient):
         margin = float(values["limits.critical_margin"])
         state = self.live.state
         if state is not None and state.total_tension_limit > 0:
-            margin = state.total_tension_limit / euler_critical_tension(design)
+            margin = state.total_tension_limit / design.critical_tension_n
         if values["allow_beyond_critical"]:
             margin = 1.5
         return design, margin, str(values["friction"])

@@ -44,7 +44,6 @@ from tdcr_model.nodes.diagnostics import DIAGNOSTICS_TOPIC, diagnostics
 from tdcr_model.nodes.runner import spin_node
 from tdcr_model.ros_convert import joint_state_from_tensions
 from tdcr_model.ros_params import declare_design_parameters, design_from_node
-from tdcr_model.stability import euler_critical_tension
 from tdcr_model.stiffness import MODES
 from tdcr_msgs_py.msg import SofteningCommand as SofteningCommandMsg
 from tdcr_msgs_py.msg import SofteningState
@@ -110,7 +109,7 @@ class SofteningNode(Node):
         self.mode = self.get_parameter("stiffness_mode").value
         if self.mode not in MODES:
             raise ValueError(f"stiffness_mode must be one of {', '.join(MODES)}")
-        self.t_bp = euler_critical_tension(self.design)
+        self.t_bp = self.design.critical_tension_n
         self._own_limit = (self.get_parameter("limits.critical_margin").value,
                            self.get_parameter("allow_beyond_critical").value)
         self.limit: StabilityLimit = shared_limit(*self._own_limit)
