@@ -18,6 +18,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+from support import waiting as support_waiting
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -154,9 +155,4 @@ class RosClient:
 
 def wait_until(predicate, timeout_s: float = TIMEOUT_S, period_s: float = 0.01):
     """Poll until predicate() is truthy; return its value (falsy after the timeout)."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return value
-        time.sleep(period_s)
+    return support_waiting.wait_until(predicate, timeout_s, period_s)

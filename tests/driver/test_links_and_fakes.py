@@ -6,6 +6,7 @@ from __future__ import annotations
 import time
 
 import pytest
+from support.waiting import wait_for
 
 from tdcr_driver import protocol as p
 from tdcr_driver.amplifier import AdcAmplifier, ChannelCalibration, PmxAmplifier, PmxError
@@ -14,7 +15,6 @@ from tdcr_driver.fake_device import (
     FakePmxServer,
     FakeTendonPlant,
     PlantParameters,
-    wait_for,
 )
 from tdcr_driver.links import Backoff, Link, LinkError
 

@@ -497,15 +497,4 @@ class FakePmxServer:
                     return
 
 
-def wait_for(predicate, timeout_s: float, period_s: float = 0.005) -> bool:
-    """Poll ``predicate`` until true or ``timeout_s`` passed; its last value."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = predicate()
-        if value or time.monotonic() > deadline:
-            return bool(value)
-        time.sleep(period_s)
-
-
-__all__ = ["DutyChange", "FakeArduino", "FakePmxServer", "FakeTendonPlant", "PlantParameters",
-           "wait_for"]
+__all__ = ["DutyChange", "FakeArduino", "FakePmxServer", "FakeTendonPlant", "PlantParameters"]
