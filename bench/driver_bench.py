@@ -6,7 +6,7 @@ In the same run:
 
 * **bare DDS**: a publisher in its own process sends sensor_msgs/JointState (sensor-data QoS)
   stamped with its CLOCK_MONOTONIC send time; this process receives it: the middleware floor.
-* **driver**: the fake Arduino (``tdcr_driver.fake_device``) in this process writes ADC frames
+* **driver**: the fake Arduino (``tdcr_driver.fakes.arduino``) in this process writes ADC frames
   into a pty; the real driver node (``driver_node``, its own process) reads them and publishes
   ``tendon_tensions``; this process receives them. Each frame carries a unique id in its two
   ADC counts (the driver is run with offset 0 and gain 0.001 N/count, so the efforts give the
@@ -81,7 +81,8 @@ def _stats(latencies_s: list[float]) -> dict:
 
 def _make_id_fake():
     """A FakeArduino whose ADC counts are a running frame id, with each frame's write time."""
-    from tdcr_driver.fake_device import FakeArduino, FakeTendonPlant
+    from tdcr_driver.fakes.arduino import FakeArduino
+    from tdcr_driver.fakes.tendon_plant import FakeTendonPlant
 
     class IdPlant(FakeTendonPlant):
         def __init__(self):

@@ -14,7 +14,8 @@ from control_processes import CONFIG, start_module, stop
 from loop_probe import RUNNING, TIMEOUT_S, Rig, assess, step_response
 from std_srvs.srv import SetBool, Trigger
 
-from tdcr_driver.fake_device import FakeArduino, FakeTendonPlant
+from tdcr_driver.fakes.arduino import FakeArduino
+from tdcr_driver.fakes.tendon_plant import FakeTendonPlant
 
 DRIVER = "tdcr_driver.nodes.driver_node"
 CTRL = "tdcr_driver.nodes.tension_controller_node"

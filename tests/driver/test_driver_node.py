@@ -20,7 +20,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from tdcr_driver import protocol as p
-from tdcr_driver.fake_device import FakeArduino, FakePmxServer, FakeTendonPlant, PlantParameters
+from tdcr_driver.fakes.arduino import FakeArduino
+from tdcr_driver.fakes.pmx import FakePmxServer
+from tdcr_driver.fakes.tendon_plant import FakeTendonPlant, PlantParameters
 
 SLACK_S = 0.25   # added to the timing bounds (a shared, noisy VM)
 

@@ -10,12 +10,9 @@ from support.waiting import wait_for
 
 from tdcr_driver import protocol as p
 from tdcr_driver.amplifier import AdcAmplifier, ChannelCalibration, PmxAmplifier, PmxError
-from tdcr_driver.fake_device import (
-    FakeArduino,
-    FakePmxServer,
-    FakeTendonPlant,
-    PlantParameters,
-)
+from tdcr_driver.fakes.arduino import FakeArduino
+from tdcr_driver.fakes.pmx import FakePmxServer
+from tdcr_driver.fakes.tendon_plant import FakeTendonPlant, PlantParameters
 from tdcr_driver.links import Backoff, Link, LinkError
 
 

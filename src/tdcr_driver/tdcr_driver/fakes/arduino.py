@@ -1,17 +1,16 @@
-"""Fakes of the rig's devices for tests: an Arduino speaking the real protocol over a
-pseudo-terminal, a PMX amplifier on 127.0.0.1, and a tendon plant that both measure.
+"""A fake Arduino for tests: the Uno, motor shield and firmware speaking the real protocol over
+a pseudo-terminal, its motors driving the tendon plant that its ADC reads.
 
-The driver code runs unchanged against them: it opens :attr:`FakeArduino.port` (a stable
-symlink to the current pty, like ``/dev/serial/by-id/...``) with ``serial_for_url`` and
-``socket://127.0.0.1:<port>`` for the PMX. The fake firmware mirrors the sketch: it resets
-when the port is opened (the Uno's DTR reset, with a boot delay), says HELLO, applies motor
-commands, releases both motors when no valid command arrived for the watchdog time, sends ADC
-frames every sample period and STATUS every 100 ms and on a change of its flags.
+The driver code runs unchanged against it: it opens :attr:`FakeArduino.port` (a stable
+symlink to the current pty, like ``/dev/serial/by-id/...``) with ``serial_for_url``. The fake
+firmware mirrors the sketch: it resets when the port is opened (the Uno's DTR reset, with a
+boot delay), says HELLO, applies motor commands, releases both motors when no valid command
+arrived for the watchdog time, sends ADC frames every sample period and STATUS every 100 ms
+and on a change of its flags.
 
 Faults to inject: :meth:`FakeArduino.disappear` / :meth:`FakeArduino.reappear` (USB unplug and
 replug), :meth:`FakeArduino.inject_garbage`, :meth:`FakeArduino.corrupt_next_frames`,
-``silent`` (stop answering) and ``delay_s`` (late frames); the PMX server can stop answering
-or drop its connections.
+``silent`` (stop answering) and ``delay_s`` (late frames).
 """
 
 from __future__ import annotations
@@ -20,14 +19,14 @@ import logging
 import os
 import random
 import select
-import socket
 import tempfile
 import threading
 import time
 import tty
 from dataclasses import dataclass
 
-from . import protocol as p
+from .. import protocol as p
+from .tendon_plant import FakeTendonPlant
 
 _log = logging.getLogger(__name__)
 
@@ -35,75 +34,6 @@ FIRMWARE_VERSION = (0, 1, 0)
 STATUS_PERIOD_S = 0.1
 
 
-# ---------------------------------------------------------------------------------- plant
-@dataclass
-class PlantParameters:
-    """A geared DC motor winding the tendon on a pulley against a linear spring (the tendon
-    plus the robot), quasi-static in the motor: ``ω = ω0 (d - T r / τ_stall)``, so the stall
-    tension at full duty is ``τ_stall / r``. Released (coasting) motors are back-driven by the
-    spring through the gearbox at ``backdrive`` times that speed."""
-
-    pulley_radius_m: float = 0.01
-    stall_torque_nm: float = 0.5           # 50 N stall tension at full duty
-    no_load_speed_rad_s: float = 10.0
-    spring_n_per_m: float = 2000.0         # time constant 50/(k r ω0) = 0.25 s
-    backdrive: float = 0.3
-    noise_n: float = 0.05                  # standard deviation of the measured tension
-    adc_offset_counts: float = 102.0       # what the ADC reads at 0 N
-    adc_counts_per_n: float = 18.0         # 50 N -> 1002 counts
-
-
-class FakeTendonPlant:
-    """Two tendons (thread-safe): duties in, tensions (N) out."""
-
-    def __init__(self, params: PlantParameters | None = None, seed: int = 0):
-        self.params = params or PlantParameters()
-        self._stretch_m = [0.0, 0.0]
-        self._rng = random.Random(seed)
-        self._lock = threading.Lock()
-
-    def step(self, dt_s: float, duties: tuple[float, float]) -> None:
-        """Advance ``dt_s``; duties in [-1, 1], 0 = released (coasting)."""
-        q = self.params
-        with self._lock:
-            for k, d in enumerate(duties):
-                t = q.spring_n_per_m * max(0.0, self._stretch_m[k])
-                load = t * q.pulley_radius_m / q.stall_torque_nm
-                if d == 0.0:
-                    omega = -q.backdrive * q.no_load_speed_rad_s * load
-                else:
-                    omega = q.no_load_speed_rad_s * (d - load)
-                # the tendon goes slack rather than pushing: stretch >= a little below 0
-                self._stretch_m[k] = max(-0.002, self._stretch_m[k]
-                                         + q.pulley_radius_m * omega * dt_s)
-
-    def tensions_n(self) -> tuple[float, float]:
-        """The true tensions (N)."""
-        with self._lock:
-            return tuple(self.params.spring_n_per_m * max(0.0, s) for s in self._stretch_m)
-
-    def measured_n(self) -> tuple[float, float]:
-        """Tensions with the sensor's noise (N)."""
-        noise = self.params.noise_n
-        with self._lock:
-            rng = self._rng
-            return tuple(self.params.spring_n_per_m * max(0.0, s) + rng.gauss(0.0, noise)
-                         for s in self._stretch_m)
-
-    def adc_counts(self) -> tuple[int, int]:
-        """What the Arduino's ADC reads from the amplifier's analog outputs."""
-        q = self.params
-        return tuple(int(min(p.ADC_MAX, max(0, round(q.adc_offset_counts
-                                                     + q.adc_counts_per_n * t))))
-                     for t in self.measured_n())
-
-    def set_tensions_n(self, t1: float, t2: float) -> None:
-        """Force a state (tests: an over-limit tension)."""
-        with self._lock:
-            self._stretch_m = [t1 / self.params.spring_n_per_m, t2 / self.params.spring_n_per_m]
-
-
-# ---------------------------------------------------------------------------------- Arduino
 @dataclass(frozen=True)
 class DutyChange:
     time_s: float          # time.monotonic()
@@ -403,98 +333,4 @@ class FakeArduino:
         self.stop()
 
 
-# ---------------------------------------------------------------------------------- PMX
-class FakePmxServer:
-    """An HBK PMX's command interface on 127.0.0.1 (ephemeral port): ASCII lines ending in LF
-    or CRLF, answers ending in CRLF, "0" accepted, "?" unknown. ``value_query`` answers the
-    plant's measured tensions as ``"v1,v2"`` (N). Faults: ``silent`` (read but never answer),
-    :meth:`drop_connections`."""
-
-    ACCEPTED_PREFIXES = ("pcs", "sps", "sms", "mss", "mrg", "icr", "tar", "SPS", "TAR")
-
-    def __init__(self, plant: FakeTendonPlant, value_query: str = "MSV?", port: int = 0):
-        self.plant = plant
-        self.value_query = value_query
-        self.silent = False
-        self.queries = 0
-        self._server = socket.create_server(("127.0.0.1", port))
-        self._server.settimeout(0.1)
-        self.port = self._server.getsockname()[1]
-        self._clients: list[socket.socket] = []
-        self._stop = threading.Event()
-        self._threads: list[threading.Thread] = []
-        self._lock = threading.Lock()
-
-    @property
-    def url(self) -> str:
-        return f"socket://127.0.0.1:{self.port}"
-
-    def start(self) -> FakePmxServer:
-        t = threading.Thread(target=self._accept_loop, name="fake-pmx", daemon=True)
-        t.start()
-        self._threads.append(t)
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        self.drop_connections()
-        for t in self._threads:
-            t.join(timeout=5.0)
-        self._server.close()
-
-    def drop_connections(self) -> None:
-        with self._lock:
-            clients, self._clients = self._clients, []
-        for c in clients:
-            try:
-                c.shutdown(socket.SHUT_RDWR)
-            except OSError:
-                pass
-            c.close()
-
-    def _accept_loop(self) -> None:
-        while not self._stop.is_set():
-            try:
-                conn, _ = self._server.accept()
-            except (TimeoutError, OSError):
-                continue
-            conn.settimeout(0.1)
-            with self._lock:
-                self._clients.append(conn)
-            t = threading.Thread(target=self._serve, args=(conn,), daemon=True)
-            t.start()
-            self._threads.append(t)
-
-    def answer(self, line: str) -> str:
-        if line == self.value_query:
-            self.queries += 1
-            t1, t2 = self.plant.measured_n()
-            return f"{t1:.5f},{t2:.5f}"
-        if line.startswith(self.ACCEPTED_PREFIXES):
-            return "0"
-        return "?"
-
-    def _serve(self, conn: socket.socket) -> None:
-        buf = b""
-        while not self._stop.is_set():
-            try:
-                chunk = conn.recv(4096)
-            except TimeoutError:
-                continue
-            except OSError:
-                return
-            if not chunk:
-                return
-            buf += chunk
-            while b"\n" in buf:
-                raw, buf = buf.split(b"\n", 1)
-                line = raw.rstrip(b"\r").decode("ascii", errors="replace").strip()
-                if self.silent:
-                    continue
-                try:
-                    conn.sendall(self.answer(line).encode("ascii") + b"\r\n")
-                except OSError:
-                    return
-
-
-__all__ = ["DutyChange", "FakeArduino", "FakePmxServer", "FakeTendonPlant", "PlantParameters"]
+__all__ = ["DutyChange", "FakeArduino"]
