@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import pytest
 from support.waiting import wait_for
 
@@ -14,6 +15,7 @@ from tdcr_driver.fakes.arduino import FakeArduino
 from tdcr_driver.fakes.pmx import FakePmxServer
 from tdcr_driver.fakes.tendon_plant import FakeTendonPlant, PlantParameters
 from tdcr_driver.links import Backoff, Link, LinkError
+from tdcr_driver.plant import MotorParams, RigParams, RigPlant
 
 
 @pytest.fixture
@@ -184,6 +186,36 @@ def test_plant_pulls_towards_stall_tension_and_backdrives_when_released():
     for _ in range(500):
         plant.step(0.001, (0.0, 0.0))
     assert plant.tensions_n()[0] < t1 * 0.8   # released: the spring back-drives the motor
+
+
+# ------------------------------------------------------------------ the rig plant in the fakes
+def test_forced_tensions_are_measured_at_once():
+    plant = RigPlant(RigParams(sensor_noise_n=0.0))
+    plant.set_tensions_n(12.0, 3.0)
+    assert tuple(plant.tensions_n) == (12.0, 3.0)
+    assert plant.measure() == (12.0, 3.0)           # the amplifier's filter settled on them
+    assert np.all(plant.speed_rad_s == 0.0)
+    with pytest.raises(ValueError, match="tensions"):
+        plant.set_tensions_n(-1.0, 0.0)
+
+
+def test_released_motors_are_back_driven_unless_the_gear_is_self_locking():
+    free = RigPlant(RigParams(sensor_noise_n=0.0))
+    locked = RigPlant(RigParams(sensor_noise_n=0.0, motor=MotorParams(self_locking=True)))
+    for plant in (free, locked):
+        plant.set_tensions_n(12.0, 3.0)
+        plant.step(1.0)                                 # duty 0: released
+    assert free.tensions_n[0] < 0.5 * 12.0
+    np.testing.assert_allclose(locked.tensions_n, [12.0, 3.0], atol=1e-9)
+    locked.set_duty(0.0, 0.3)                           # a self-locking gear still pulls ...
+    locked.step(3.0)
+    assert locked.tensions_n[1] == pytest.approx(0.3 * locked.params.stall_tension_n, rel=1e-3)
+    assert locked.tensions_n[0] > 12.0                  # ... and the held tendon takes the bend
+    locked.set_duty(-0.2, -0.2)                         # and unwinds under a negative duty
+    locked.step(2.0)
+    assert tuple(locked.tensions_n) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="self_locking"):
+        MotorParams(self_locking=1)
 
 
 # ------------------------------------------------------------------ amplifiers

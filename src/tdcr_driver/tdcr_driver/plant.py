@@ -8,7 +8,9 @@ Per tendon j (1, 2), from the motor command to the measured tension:
   output shaft (speed ``w``, angle ``phi``; ``eta`` applied in both directions of power flow).
 * **Gear friction** at the output: Coulomb friction smoothed by ``tanh(w / w_s)`` plus viscous
   friction. The smoothing removes stick-slip (a documented simplification): at rest the
-  friction is zero, so the stall tension is exactly ``eta N k_t V_s d / (R r_p)``.
+  friction is zero, so the stall tension is exactly ``eta N k_t V_s d / (R r_p)``. The rig's
+  gears are back-drivable; ``MotorParams.self_locking`` models one that is not (a worm gear
+  or a brake): the output then never turns backwards unless the duty is negative.
 * **Pulley** of radius ``r_p``: the tendon is wound up by ``q = r_p phi``.
 * **Tendon compliance** ``k_s`` (N/m) in series with **the robot**: the take-up goes into the
   tendon's elongation and into the change of its path through the robot,
@@ -81,9 +83,17 @@ class MotorParams:
     #: Viscous friction (gear losses) at the output (N m s / rad): with it the motor does not
     #: ring on a stiff tendon (damping ratio ~1 on the straight robot).
     viscous_friction_nm_s: float = 0.05
+    #: The tendon cannot back-drive the gear (a worm gear, or a brake on the output): its
+    #: tension never turns the output backwards, only a negative duty does. The rig's spur gear
+    #: motors are back-drivable; the driver tests hold a forced tension with a self-locking one.
+    self_locking: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.self_locking, bool):
+            raise ValueError(f"motor self_locking must be a bool, got {self.self_locking!r}")
         for name, value in self.__dict__.items():
+            if name == "self_locking":
+                continue
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
                 raise ValueError(f"motor {name} must be finite and >= 0, got {value!r}")
         for name in ("supply_voltage_v", "resistance_ohm", "torque_constant", "gear_ratio",
@@ -315,6 +325,22 @@ class RigPlant:
         d[~np.isfinite(d)] = 0.0
         self.duty = np.clip(d, -1.0, 1.0)
 
+    def set_tensions_n(self, tension_1_n: float, tension_2_n: float) -> None:
+        """Force a state (tests: a tension the motors did not make, e.g. one above a limit): the
+        motors at rest with the take-ups that carry these tensions, ``q = T / k_s + s(T)``, and
+        the amplifier's filter settled on them; the statics are re-solved at the next step."""
+        t = np.array([tension_1_n, tension_2_n], dtype=float)
+        if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+            raise ValueError(f"tensions must be finite and >= 0, got ({tension_1_n!r}, "
+                             f"{tension_2_n!r})")
+        p = self.params
+        shortening, _ = self.paths.shortening(t)
+        self.angle_rad = (t / p.tendon_stiffness_n_per_m + shortening) / p.pulley_radius_m
+        self.speed_rad_s = np.zeros(2)
+        self.tensions_n = t
+        self.filtered_n = t.copy()
+        self._next_statics_s = self.time_s
+
     def set_tip_force(self, tip_force: TipForce) -> None:
         """Force on the tip (base frame); takes effect at the next statics refresh."""
         if not isinstance(tip_force, TipForce):
@@ -354,7 +380,10 @@ class RigPlant:
         friction = (m.coulomb_friction_nm * np.tanh(w / m.friction_smoothing_rad_s)
                     + m.viscous_friction_nm_s * w)
         load = p.pulley_radius_m * self.tensions_n
-        self.speed_rad_s = w + dt * (drive - load - friction) / m.output_inertia_kg_m2
+        speed = w + dt * (drive - load - friction) / m.output_inertia_kg_m2
+        if m.self_locking:  # the load cannot turn the gear backwards, a negative duty can
+            speed = np.where(self.duty < 0.0, speed, np.maximum(speed, 0.0))
+        self.speed_rad_s = speed
         self.angle_rad = self.angle_rad + dt * self.speed_rad_s
         self.paths.relax_offset(dt)
         self.tensions_n = self._solve_tensions(p.pulley_radius_m * self.angle_rad)
