@@ -13,6 +13,8 @@ In the same run:
   counts back) and the fake's ``os.write`` time of each frame is recorded, so every message is
   matched to the frame it came from. The stream runs at ``--rate`` (default 200 Hz) for
   ``--seconds`` (default 60, ``--quick`` 10); frames written vs messages received give the drops.
+  The fake's device thread integrates the rig plant meanwhile (``tdcr_driver.plant.RigPlant``,
+  1 ms substeps): simulated vs wall time shows whether it keeps real time.
 
 Target (issue 5): driver median <= bare median + 2 ms; no drops at 200 Hz.
 """
@@ -80,30 +82,29 @@ def _stats(latencies_s: list[float]) -> dict:
 
 
 def _make_id_fake():
-    """A FakeArduino whose ADC counts are a running frame id, with each frame's write time."""
+    """A FakeArduino whose ADC counts are a running frame id, with each frame's write time.
+
+    Its device thread still integrates the rig plant and each frame still reads the plant's
+    measurement, so the bench also shows whether the fake keeps real time."""
     from tdcr_driver.fakes.arduino import FakeArduino
-    from tdcr_driver.fakes.tendon_plant import FakeTendonPlant
 
-    class IdPlant(FakeTendonPlant):
-        def __init__(self):
-            super().__init__()
-            self.next_id = 0
-            self.pending: list[int] = []
-
-        def adc_counts(self):      # called once per ADC frame, under the fake's lock
-            i = self.next_id % ID_MODULUS
-            self.next_id += 1
-            self.pending.append(i)
-            return divmod(i, 1024)
-
-    class StampingFake(FakeArduino):
+    class IdFake(FakeArduino):
         """Records time.monotonic() right after the os.write() that carried each ADC frame
         (FakeArduino counts ``frames_sent`` just after writing; no frames are delayed here)."""
 
         def __init__(self, *args, **kwargs):
+            self.next_id = 0
+            self.pending: list[int] = []
             self.write_time: dict[int, float] = {}
             self._frames_sent = 0
             super().__init__(*args, **kwargs)
+
+        def adc_counts(self):      # called once per ADC frame, under the fake's lock
+            super().adc_counts()   # the plant's measurement, as for a real frame
+            i = self.next_id % ID_MODULUS
+            self.next_id += 1
+            self.pending.append(i)
+            return divmod(i, 1024)
 
         @property
         def frames_sent(self):
@@ -113,14 +114,12 @@ def _make_id_fake():
         def frames_sent(self, value):
             t = time.monotonic()
             self._frames_sent = value
-            plant = getattr(self, "plant", None)
-            if plant is not None and value:
-                for i in plant.pending:
+            if value:
+                for i in self.pending:
                     self.write_time[i] = t
-                plant.pending.clear()
+                self.pending.clear()
 
-    plant = IdPlant()
-    return StampingFake(plant=plant, reset_delay_s=0.3), plant
+    return IdFake(reset_delay_s=0.3)
 
 
 def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
@@ -181,7 +180,7 @@ def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
             result["bare"]["sent"] = count
 
         # ---- driver: fake device -> pty -> driver node -> DDS -> here
-        fake, _plant = _make_id_fake()
+        fake = _make_id_fake()
         fake.start()
         args = [str(BIN / "driver_node"), "--ros-args", "--params-file", str(CONFIG),
                 "-p", f"port:={fake.port}", "-p", f"sensor_rate_hz:={rate_hz}",
@@ -198,9 +197,9 @@ def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
             else:
                 raise RuntimeError("no tendon_tensions from the driver within 30 s")
             time.sleep(1.0)    # warm up: discovery, the device's first STATUS, caches
-            t0 = time.monotonic()
+            t0, plant_t0 = time.monotonic(), fake.plant.time_s
             time.sleep(seconds)
-            t1 = time.monotonic()
+            t1, plant_t1 = time.monotonic(), fake.plant.time_s
             time.sleep(0.5)    # let the last frames arrive
             with lock:
                 writes = {i: t for i, t in fake.write_time.items() if t0 <= t <= t1}
@@ -220,6 +219,9 @@ def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
             "frames_written": len(writes), "messages_received": len(received),
             "dropped": len(writes) - len(received), "duplicates": dups,
             "frame_rate_hz": len(writes) / (t1 - t0)})
+        result["plant"] = {"simulated_s": plant_t1 - plant_t0, "wall_s": t1 - t0,
+                           "realtime_ratio": (plant_t1 - plant_t0) / (t1 - t0),
+                           "max_lag_ms": fake.plant.max_lag_s * 1e3}
     finally:
         stop.set()
         spinner.join(timeout=5)
@@ -236,7 +238,7 @@ def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
 
 
 def _table(r: dict) -> str:
-    b, d = r["bare"], r["driver"]
+    b, d, pl = r["bare"], r["driver"], r["plant"]
     lines = [
         f"driver bench: {r['rate_hz']:.0f} Hz ADC stream for {r['seconds']:.0f} s "
         f"(driver in its own process, subscriber here)",
@@ -252,6 +254,8 @@ def _table(r: dict) -> str:
         f"frames written {d['frames_written']} ({d['frame_rate_hz']:.1f} Hz), messages "
         f"received {d['messages_received']}, dropped {d['dropped']}, duplicates "
         f"{d['duplicates']}: {'no drops' if r['no_drops'] else 'DROPS'}",
+        f"fake's rig plant: {pl['simulated_s']:.3f} s simulated in {pl['wall_s']:.3f} s "
+        f"(ratio {pl['realtime_ratio']:.4f}), largest lag {pl['max_lag_ms']:.1f} ms",
     ]
     return "\n".join(lines)
 

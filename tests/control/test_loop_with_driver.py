@@ -1,6 +1,6 @@
 """The full loop on the hardware path: the tension controller and the real driver node, each in
 its own process, the driver talking the real protocol over a pseudo-terminal to the fake
-Arduino (firmware + motor shield + a tendon plant read by the ADC) in this process. The
+Arduino (firmware + motor shield + the rig plant read by the ADC) in this process. The
 controller's wiring check, the issue's 1 -> 10 N step and the emergency stop, observed over
 DDS and at the fake motors."""
 
@@ -15,7 +15,8 @@ from loop_probe import RUNNING, TIMEOUT_S, Rig, assess, step_response
 from std_srvs.srv import SetBool, Trigger
 
 from tdcr_driver.fakes.arduino import FakeArduino
-from tdcr_driver.fakes.tendon_plant import FakeTendonPlant
+from tdcr_driver.fakes.shared_plant import SharedRigPlant
+from tdcr_driver.plant import RigPlant
 
 DRIVER = "tdcr_driver.nodes.driver_node"
 CTRL = "tdcr_driver.nodes.tension_controller_node"
@@ -23,7 +24,7 @@ CTRL = "tdcr_driver.nodes.tension_controller_node"
 
 @pytest.fixture(scope="module")
 def loop(ros_context):
-    fake = FakeArduino(FakeTendonPlant(seed=5)).start()
+    fake = FakeArduino(SharedRigPlant(RigPlant(seed=5))).start()
     driver = start_module(DRIVER, "--params-file", str(CONFIG / "driver.yaml"),
                           "-p", f"port:={fake.port}")
     ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"))
@@ -50,9 +51,10 @@ def test_wiring_check_passes_and_the_pretension_is_held_at_the_motors(loop):
     assert d1 > 0 and d2 > 0  # holding a tension needs a pulling duty on this plant
 
 
-#: The fake's plant is the driver tests' first-order double (50 N stall, no tendon coupling),
-#: not the simulator's plant the gains are tuned on: on it the 0.1 s mean overshoots by
-#: ~4-6 % with 10-20 ms of loop latency (offline), so the overshoot bound here is 10 %.
+#: The fake's plant is the rig plant the gains are tuned on (the simulator's), but the loop
+#: runs through the real driver, a pty and two more processes on a shared machine: its
+#: latency varies from run to run, and so does the overshoot of the 0.1 s mean (1-7 % measured
+#: here, settling in 0.8-1.2 s), so the overshoot bound here is 10 %.
 FAKE_OVERSHOOT_PCT = 10.0
 
 

@@ -22,14 +22,23 @@ from std_srvs.srv import Trigger
 from tdcr_driver import protocol as p
 from tdcr_driver.fakes.arduino import FakeArduino
 from tdcr_driver.fakes.pmx import FakePmxServer
-from tdcr_driver.fakes.tendon_plant import FakeTendonPlant, PlantParameters
+from tdcr_driver.fakes.shared_plant import SharedRigPlant
+from tdcr_driver.plant import MotorParams, RigParams, RigPlant
 
 SLACK_S = 0.25   # added to the issue's timing bounds (a shared, noisy VM)
 
 
+def holding_plant(t1: float = 0.0, t2: float = 0.0) -> SharedRigPlant:
+    """The rig plant with self-locking gears, forced to (t1, t2) N: a tension forced on it
+    stays while the motors are released (on the rig's back-drivable gears it would fall)."""
+    plant = SharedRigPlant(RigPlant(RigParams(motor=MotorParams(self_locking=True))))
+    plant.set_tensions_n(t1, t2)
+    return plant
+
+
 class Rig:
     def __init__(self, ctx, name, params=(), plant=None, pmx=False, start_fake=True):
-        self.plant = plant or FakeTendonPlant()
+        self.plant = plant or SharedRigPlant()
         self.fake = FakeArduino(self.plant)
         if start_fake:
             self.fake.start()
@@ -91,9 +100,7 @@ def make_rig(ros_context, request):
 # ------------------------------------------------------------------ stream and commands
 @pytest.mark.parametrize("rate_hz", [100.0, 50.0])
 def test_tensions_arrive_with_names_units_stamps_at_the_rate(make_rig, rate_hz):
-    plant = FakeTendonPlant(PlantParameters(backdrive=0.0))
-    plant.set_tensions_n(12.0, 3.0)
-    rig = make_rig(f"sensor_rate_hz:={rate_hz}", plant=plant)
+    rig = make_rig(f"sensor_rate_hz:={rate_hz}", plant=holding_plant(12.0, 3.0))
     rig.wait_streaming()
     t0 = time.monotonic()
     time.sleep(2.0)
@@ -162,7 +169,7 @@ def test_nan_and_out_of_range_commands_are_rejected(make_rig):
 
 
 def test_over_limit_tension_releases_that_motor(make_rig):
-    rig = make_rig()
+    rig = make_rig(plant=holding_plant())
     rig.wait_streaming()
     rig.client.stream(0.3, 0.3)
     assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
@@ -343,9 +350,7 @@ def test_tare_zeroes_the_offsets(make_rig):
 
 
 def test_pmx_backend_over_tcp(make_rig):
-    plant = FakeTendonPlant(PlantParameters(backdrive=0.0))
-    plant.set_tensions_n(7.5, 2.5)
-    rig = make_rig(plant=plant, pmx=True)
+    rig = make_rig(plant=holding_plant(7.5, 2.5), pmx=True)
     rig.wait_streaming(20)
     msgs = rig.client.rec.tensions[-10:]
     assert statistics.fmean(r.msg.effort[0] for r in msgs) == pytest.approx(7.5, abs=0.1)

@@ -13,7 +13,7 @@ from tdcr_driver import protocol as p
 from tdcr_driver.amplifier import AdcAmplifier, ChannelCalibration, PmxAmplifier, PmxError
 from tdcr_driver.fakes.arduino import FakeArduino
 from tdcr_driver.fakes.pmx import FakePmxServer
-from tdcr_driver.fakes.tendon_plant import FakeTendonPlant, PlantParameters
+from tdcr_driver.fakes.shared_plant import SharedRigPlant
 from tdcr_driver.links import Backoff, Link, LinkError
 from tdcr_driver.plant import MotorParams, RigParams, RigPlant
 
@@ -177,17 +177,6 @@ def test_fake_fault_injection_garbage_corruption_silence(fake):
         assert time.monotonic() - t0 >= 0.15
 
 
-def test_plant_pulls_towards_stall_tension_and_backdrives_when_released():
-    plant = FakeTendonPlant(PlantParameters(noise_n=0.0))
-    for _ in range(3000):               # 3 s at 1 ms: 12 time constants
-        plant.step(0.001, (0.4, 0.0))
-    t1, t2 = plant.tensions_n()
-    assert t1 == pytest.approx(0.4 * 50.0, rel=1e-3) and t2 == 0.0
-    for _ in range(500):
-        plant.step(0.001, (0.0, 0.0))
-    assert plant.tensions_n()[0] < t1 * 0.8   # released: the spring back-drives the motor
-
-
 # ------------------------------------------------------------------ the rig plant in the fakes
 def test_forced_tensions_are_measured_at_once():
     plant = RigPlant(RigParams(sensor_noise_n=0.0))
@@ -241,7 +230,7 @@ def test_calibration_is_validated():
 
 
 def test_pmx_amplifier_against_the_fake_server():
-    plant = FakeTendonPlant(PlantParameters(noise_n=0.0))
+    plant = SharedRigPlant(RigPlant(RigParams(sensor_noise_n=0.0)))
     plant.set_tensions_n(4.0, 9.0)
     server = FakePmxServer(plant).start()
     try:

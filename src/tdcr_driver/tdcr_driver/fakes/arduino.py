@@ -1,5 +1,6 @@
 """A fake Arduino for tests: the Uno, motor shield and firmware speaking the real protocol over
-a pseudo-terminal, its motors driving the tendon plant that its ADC reads.
+a pseudo-terminal; its motors drive the rig plant (:class:`~.shared_plant.SharedRigPlant`) and
+its ADC reads the plant's measured tensions through the PMX's analog outputs.
 
 The driver code runs unchanged against it: it opens :attr:`FakeArduino.port` (a stable
 symlink to the current pty, like ``/dev/serial/by-id/...``) with ``serial_for_url``. The fake
@@ -11,6 +12,15 @@ and on a change of its flags.
 Faults to inject: :meth:`FakeArduino.disappear` / :meth:`FakeArduino.reappear` (USB unplug and
 replug), :meth:`FakeArduino.inject_garbage`, :meth:`FakeArduino.corrupt_next_frames`,
 ``silent`` (stop answering) and ``delay_s`` (late frames).
+
+The ADC wiring: the PMX's analog output of each channel goes, through a divider and an offset,
+into one of the Uno's 10-bit inputs: ``counts = offset + gain * T``, clipped to 0..ADC_MAX
+(:func:`tension_to_adc_counts`; defaults :data:`ADC_OFFSET_COUNTS` and
+:data:`ADC_COUNTS_PER_N`, the driver's default calibration in config/driver.yaml).
+
+The device thread polls the pty every ~1 ms and advances the plant by the wall time since its
+last pass (whole 1 ms substeps, see :mod:`.shared_plant`), so the plant keeps real time at the
+sample rate while the thread serves its I/O.
 """
 
 from __future__ import annotations
@@ -26,12 +36,23 @@ import tty
 from dataclasses import dataclass
 
 from .. import protocol as p
-from .tendon_plant import FakeTendonPlant
+from .shared_plant import SharedRigPlant
 
 _log = logging.getLogger(__name__)
 
 FIRMWARE_VERSION = (0, 1, 0)
 STATUS_PERIOD_S = 0.1
+#: What the ADC reads at 0 N (counts): the analog output is offset to 0.5 V of the ADC's 5 V,
+#: so a tension read slightly below zero (noise, before a tare) stays off the lower rail.
+ADC_OFFSET_COUNTS = 102.0
+#: ADC counts per N: 50 N (the motors' most) reads 102 + 900 = 1002, just below ADC_MAX.
+ADC_COUNTS_PER_N = 18.0
+
+
+def tension_to_adc_counts(tension_n: float, offset_counts: float = ADC_OFFSET_COUNTS,
+                          counts_per_n: float = ADC_COUNTS_PER_N) -> int:
+    """The 10-bit ADC reading (counts, 0..ADC_MAX) of a tension (N) on the analog output."""
+    return int(min(p.ADC_MAX, max(0, round(offset_counts + counts_per_n * tension_n))))
 
 
 @dataclass(frozen=True)
@@ -47,20 +68,28 @@ class FakeArduino:
 
     Parameters
     ----------
-    plant : FakeTendonPlant
-        What the motors drive and the ADC reads.
+    plant : SharedRigPlant, optional
+        What the motors drive and the ADC reads (default: the rig plant with its defaults).
     reset_delay_s : float
         Time from the port being opened to the firmware's HELLO (the bootloader's wait).
     watchdog_ms, sample_period_ms : int
         The firmware's defaults until CONFIGURE.
     directory : str, optional
         Where the port symlink lives (default: a new temporary directory).
+    seed : int
+        Seed of the frame corruption (:meth:`corrupt_next_frames`).
+    adc_offset_counts, adc_counts_per_n : float
+        The ADC wiring (see the module docstring).
     """
 
-    def __init__(self, plant: FakeTendonPlant | None = None, reset_delay_s: float = 0.3,
+    def __init__(self, plant: SharedRigPlant | None = None, reset_delay_s: float = 0.3,
                  watchdog_ms: int = 200, sample_period_ms: int = 10,
-                 directory: str | None = None, seed: int = 1):
-        self.plant = plant or FakeTendonPlant()
+                 directory: str | None = None, seed: int = 1,
+                 adc_offset_counts: float = ADC_OFFSET_COUNTS,
+                 adc_counts_per_n: float = ADC_COUNTS_PER_N):
+        self.plant = plant or SharedRigPlant()
+        self.adc_offset_counts = adc_offset_counts
+        self.adc_counts_per_n = adc_counts_per_n
         self.reset_delay_s = reset_delay_s
         self.default_watchdog_ms = watchdog_ms
         self.default_sample_period_ms = sample_period_ms
@@ -153,6 +182,12 @@ class FakeArduino:
     def history_since(self, t_s: float) -> list[DutyChange]:
         with self._lock:
             return [c for c in self.duty_history if c.time_s >= t_s]
+
+    def adc_counts(self) -> tuple[int, int]:
+        """What the ADC reads now: the plant's measured tensions through the wiring."""
+        t1, t2 = self.plant.measured_n()
+        return (tension_to_adc_counts(t1, self.adc_offset_counts, self.adc_counts_per_n),
+                tension_to_adc_counts(t2, self.adc_offset_counts, self.adc_counts_per_n))
 
     # ------------------------------------------------------------------ pty
     def _plug(self) -> None:
@@ -270,7 +305,7 @@ class FakeArduino:
             self._set_duties(0, 0, "watchdog")
             self._send(self._status(), now)
         if now >= self._next_adc:
-            c1, c2 = self.plant.adc_counts()
+            c1, c2 = self.adc_counts()
             self._send(p.AdcReading(int(now * 1e6) & 0xFFFFFFFF, c1, c2), now)
             period = self._sample_period_ms * 1e-3
             self._next_adc = max(self._next_adc + period, now - period)
@@ -333,4 +368,5 @@ class FakeArduino:
         self.stop()
 
 
-__all__ = ["DutyChange", "FakeArduino"]
+__all__ = ["ADC_COUNTS_PER_N", "ADC_OFFSET_COUNTS", "DutyChange", "FakeArduino",
+           "tension_to_adc_counts"]

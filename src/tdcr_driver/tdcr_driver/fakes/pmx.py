@@ -5,18 +5,18 @@ from __future__ import annotations
 import socket
 import threading
 
-from .tendon_plant import FakeTendonPlant
+from .shared_plant import SharedRigPlant
 
 
 class FakePmxServer:
     """An HBK PMX's command interface on 127.0.0.1 (ephemeral port): ASCII lines ending in LF
     or CRLF, answers ending in CRLF, "0" accepted, "?" unknown. ``value_query`` answers the
-    plant's measured tensions as ``"v1,v2"`` (N). Faults: ``silent`` (read but never answer),
+    rig plant's measured tensions as ``"v1,v2"`` (N). Faults: ``silent`` (read but never answer),
     :meth:`drop_connections`."""
 
     ACCEPTED_PREFIXES = ("pcs", "sps", "sms", "mss", "mrg", "icr", "tar", "SPS", "TAR")
 
-    def __init__(self, plant: FakeTendonPlant, value_query: str = "MSV?", port: int = 0):
+    def __init__(self, plant: SharedRigPlant, value_query: str = "MSV?", port: int = 0):
         self.plant = plant
         self.value_query = value_query
         self.silent = False
