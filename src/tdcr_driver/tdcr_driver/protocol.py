@@ -92,17 +92,23 @@ def crc16_ccitt(data: bytes | bytearray | memoryview, crc: int = 0xFFFF) -> int:
 
 
 # ---------------------------------------------------------------------------------- messages
-@dataclass(frozen=True)
-class HelloRequest:
-    TYPE = MessageType.HELLO_REQUEST
+class EmptyMessage:
+    """A message without payload: its type is all it says (HelloRequest, Release)."""
 
     def payload(self) -> bytes:
         return b""
 
     @classmethod
-    def from_payload(cls, payload: bytes) -> HelloRequest:
+    def from_payload(cls, payload: bytes):
         _expect_size(cls, payload, 0)
         return cls()
+
+
+@dataclass(frozen=True)
+class HelloRequest(EmptyMessage):
+    """The host asks for HELLO."""
+
+    TYPE = MessageType.HELLO_REQUEST
 
 
 @dataclass(frozen=True)
@@ -132,16 +138,10 @@ class MotorCommand:
 
 
 @dataclass(frozen=True)
-class Release:
+class Release(EmptyMessage):
+    """Release (coast) both motors; feeds the watchdog like a motor command."""
+
     TYPE = MessageType.RELEASE
-
-    def payload(self) -> bytes:
-        return b""
-
-    @classmethod
-    def from_payload(cls, payload: bytes) -> Release:
-        _expect_size(cls, payload, 0)
-        return cls()
 
 
 @dataclass(frozen=True)
