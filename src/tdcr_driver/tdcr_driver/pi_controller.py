@@ -75,6 +75,14 @@ def _real(name: str, value, low: float = -math.inf, high: float = math.inf) -> f
     return v
 
 
+def _time_step(dt_s) -> float:
+    """``dt_s`` (s) as a float, finite and > 0 (ValueError naming it otherwise)."""
+    dt = _real("dt_s", dt_s, 0.0)
+    if dt <= 0.0:
+        raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+    return dt
+
+
 @dataclass(frozen=True)
 class PIGains:
     """Gains and limits of one tendon's PI loop.
@@ -194,7 +202,7 @@ class TensionPI:
         self.state = PIState(command=self._command)
 
     def update(self, setpoint_n: float, measured_n: float, dt_s: float) -> float:
-        """One control step: the duty in ``[duty_min, duty_max]`` (positive pulls).
+        """One control step of the tendon.
 
         Parameters
         ----------
@@ -202,12 +210,15 @@ class TensionPI:
             Tension setpoint and measurement (N), finite.
         dt_s : float
             Time since the previous update (s), > 0.
+
+        Returns
+        -------
+        float
+            The duty in ``[duty_min, duty_max]`` (positive pulls).
         """
         sp = _real("setpoint_n", setpoint_n)
         meas = _real("measured_n", measured_n)
-        dt = _real("dt_s", dt_s, 0.0)
-        if dt <= 0.0:
-            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        dt = _time_step(dt_s)
         g = self.gains
         error = sp - meas
         ff = g.feed_forward * sp
@@ -217,9 +228,7 @@ class TensionPI:
             self._integrator = min(max(self._command - ff - p_term, g.duty_min), g.duty_max)
             self._bumpless = False
         u = ff + p_term + self._integrator
-        sat = min(max(u, g.duty_min), g.duty_max)
-        step = g.duty_rate_per_s * dt
-        duty = min(max(sat, self._command - step), self._command + step)
+        duty = _limited_duty(u, self._command, g, dt)
         limited = duty != u
         # conditional integration: no growth while the output is held back in that direction
         if not (limited and (u - duty) * error > 0.0):
@@ -230,6 +239,14 @@ class TensionPI:
                              integrator=self._integrator, feed_forward=ff, command=duty,
                              saturated=limited)
         return duty
+
+
+def _limited_duty(u: float, previous: float, g: PIGains, dt: float) -> float:
+    """The output ``u`` saturated to ``[duty_min, duty_max]`` and rate limited: at most
+    ``duty_rate_per_s * dt`` away from the ``previous`` duty."""
+    sat = min(max(u, g.duty_min), g.duty_max)
+    step = g.duty_rate_per_s * dt
+    return min(max(sat, previous - step), previous + step)
 
 
 def _check_pair(name: str, values) -> tuple[float, float]:
@@ -283,7 +300,7 @@ class TensionPairPI:
         self.states = tuple(PIState(command=v) for v in self._commands)
 
     def update(self, setpoints_n, measured_n, dt_s: float) -> tuple[float, float]:
-        """One control step of both tendons: duties in ``[duty_min, duty_max]``.
+        """One control step of both tendons.
 
         Parameters
         ----------
@@ -291,12 +308,15 @@ class TensionPairPI:
             Tension setpoints and measurements (N) of tendon_1 and tendon_2, finite.
         dt_s : float
             Time since the previous update (s), > 0.
+
+        Returns
+        -------
+        (float, float)
+            The duties of tendon_1 and tendon_2, each in ``[duty_min, duty_max]``.
         """
         sp = _check_pair("setpoints_n", setpoints_n)
         meas = _check_pair("measured_n", measured_n)
-        dt = _real("dt_s", dt_s, 0.0)
-        if dt <= 0.0:
-            raise ValueError(f"dt_s must be > 0, got {dt_s!r}")
+        dt = _time_step(dt_s)
         g = self.gains
         kp_d, ki_d = g.differential
         err = (sp[0] - meas[0], sp[1] - meas[1])
@@ -312,13 +332,8 @@ class TensionPairPI:
             self._bumpless = False
         i_c, i_d = self._integrators
         u = [ff[j] + p_c + i_c + self._SIGN[j] * (p_d + i_d) for j in range(2)]
-        step = g.duty_rate_per_s * dt
-        duty, excess = [], []
-        for j in range(2):
-            sat = min(max(u[j], g.duty_min), g.duty_max)
-            d = min(max(sat, self._commands[j] - step), self._commands[j] + step)
-            duty.append(d)
-            excess.append(u[j] - d)  # > 0: held back from above
+        duty = [_limited_duty(u[j], self._commands[j], g, dt) for j in range(2)]
+        excess = [u[j] - duty[j] for j in range(2)]  # > 0: held back from above
         limited = [excess[j] != 0.0 for j in range(2)]
 
         # conditional integration per mode: hold it while a limited duty would be pushed
