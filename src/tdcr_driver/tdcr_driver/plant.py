@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -59,6 +59,28 @@ STATICS_TIME_LIMIT_S = 0.05
 PATH_PROBE_N = 0.5
 #: Tension step (N) of the forward differences of the tip-force offset's gradient.
 OFFSET_GRADIENT_STEP_N = 0.05
+#: ``field`` metadata of a parameter that may be 0; every other number of :class:`MotorParams`
+#: and :class:`RigParams` must be > 0 (:func:`_check_numbers`).
+_MAY_BE_ZERO = {"may_be_zero": True}
+
+
+def _may_be_zero(default: float):
+    """A number parameter that may be 0 (the others must be > 0)."""
+    return field(default=default, metadata=_MAY_BE_ZERO)
+
+
+def _check_numbers(params, prefix: str = "") -> None:
+    """Every number of the dataclass ``params`` (the fields with a float default) finite and
+    > 0, or >= 0 where declared with :func:`_may_be_zero`; else a ValueError naming the field."""
+    for f in fields(params):
+        if not isinstance(f.default, float):
+            continue
+        value = getattr(params, f.name)
+        zero_ok = f.metadata.get("may_be_zero", False)
+        if (not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0
+                or (value == 0 and not zero_ok)):
+            raise ValueError(f"{prefix}{f.name} must be finite and {'>=' if zero_ok else '>'} 0, "
+                             f"got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -77,29 +99,21 @@ class MotorParams:
     gear_efficiency: float = 0.75
     rotor_inertia_kg_m2: float = 1.0e-7
     #: Coulomb friction torque of the gear at the output shaft (N m).
-    coulomb_friction_nm: float = 0.01
+    coulomb_friction_nm: float = _may_be_zero(0.01)
     #: Speed (rad/s, output) over which the Coulomb friction is smoothed (tanh).
     friction_smoothing_rad_s: float = 0.5
     #: Viscous friction (gear losses) at the output (N m s / rad): with it the motor does not
     #: ring on a stiff tendon (damping ratio ~1 on the straight robot).
-    viscous_friction_nm_s: float = 0.05
+    viscous_friction_nm_s: float = _may_be_zero(0.05)
     #: The tendon cannot back-drive the gear (a worm gear, or a brake on the output): its
     #: tension never turns the output backwards, only a negative duty does. The rig's spur gear
     #: motors are back-drivable; the driver tests hold a forced tension with a self-locking one.
     self_locking: bool = False
 
     def __post_init__(self) -> None:
+        _check_numbers(self, "motor ")
         if not isinstance(self.self_locking, bool):
             raise ValueError(f"motor self_locking must be a bool, got {self.self_locking!r}")
-        for name, value in self.__dict__.items():
-            if name == "self_locking":
-                continue
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"motor {name} must be finite and >= 0, got {value!r}")
-        for name in ("supply_voltage_v", "resistance_ohm", "torque_constant", "gear_ratio",
-                     "gear_efficiency", "rotor_inertia_kg_m2", "friction_smoothing_rad_s"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"motor {name} must be > 0, got {getattr(self, name)!r}")
 
     @property
     def output_inertia_kg_m2(self) -> float:
@@ -127,8 +141,8 @@ class RigParams:
     pulley_radius_m: float = 0.01
     tendon_stiffness_n_per_m: float = 2.0e4
     #: take-up (m) still needed before a tendon is taut at start (0: just taut).
-    initial_slack_m: float = 0.0
-    sensor_noise_n: float = 0.05
+    initial_slack_m: float = _may_be_zero(0.0)
+    sensor_noise_n: float = _may_be_zero(0.05)
     sensor_cutoff_hz: float = 20.0
     substep_s: float = 1.0e-3
     statics_period_s: float = 0.02
@@ -137,15 +151,7 @@ class RigParams:
     def __post_init__(self) -> None:
         if not isinstance(self.design, RobotDesign):
             raise ValueError(f"design must be a RobotDesign, got {self.design!r}")
-        for name in ("pulley_radius_m", "tendon_stiffness_n_per_m", "sensor_cutoff_hz",
-                     "substep_s", "statics_period_s"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        for name in ("initial_slack_m", "sensor_noise_n"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        _check_numbers(self)
 
     @property
     def stall_tension_n(self) -> float:
