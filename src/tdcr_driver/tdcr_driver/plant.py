@@ -50,7 +50,8 @@ __all__ = ["MotorParams", "RigParams", "RigPlant", "TendonPaths", "tendon_path_l
 
 #: Standard gravity (m/s^2), for hung weights.
 STANDARD_GRAVITY = 9.80665
-#: Tension step (N) of the forward differences of the path lengths.
+#: Newton iterations of the tension solve per substep at the most (a few suffice: the tensions
+#: change little per substep, and the solve starts from the previous ones).
 NEWTON_ITERATIONS = 4
 #: Wall-clock bound (s) of one statics solve inside the plant (a failed refresh keeps the last
 #: linearisation, so the simulation never stalls on the solver).
