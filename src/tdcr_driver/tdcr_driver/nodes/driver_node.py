@@ -73,7 +73,7 @@ class HandshakeError(LinkError):
     """No (valid) HELLO from the firmware in time."""
 
 
-def _descriptor(description, read_only=False, lo=None, hi=None, integer=False):
+def _descriptor(description, *, read_only=False, lo=None, hi=None, integer=False):
     d = ParameterDescriptor(description=description, read_only=read_only)
     if lo is not None:
         if integer:
@@ -145,58 +145,61 @@ class DriverNode(LifecycleNode):
         d("port", "/dev/ttyACM0", _descriptor(
             "serial_for_url URL of the Arduino: /dev/ttyACM0, a pty path, socket://host:port",
             read_only=True))
-        d("baudrate", p.BAUD_RATE, _descriptor("serial speed (baud)", True, 1200, 2000000,
-                                               integer=True))
+        d("baudrate", p.BAUD_RATE, _descriptor("serial speed (baud)", read_only=True,
+                                               lo=1200, hi=2000000, integer=True))
         d("autostart", True, _descriptor(
-            "configure and activate at start-up (no `ros2 lifecycle` needed)", True))
+            "configure and activate at start-up (no `ros2 lifecycle` needed)", read_only=True))
         d("sensor_rate_hz", 100.0, _descriptor(
             "rate of the ADC frames, of tendon_tensions and of commands to the board (Hz)",
-            True, 1.0, 1000.0))
+            read_only=True, lo=1.0, hi=1000.0))
         d("watchdog_ms", 200, _descriptor(
-            "firmware watchdog: releases the motors without a valid command (ms)", True,
-            10, 10000, integer=True))
+            "firmware watchdog: releases the motors without a valid command (ms)",
+            read_only=True, lo=10, hi=10000, integer=True))
         d("command_timeout_s", 0.15, _descriptor(
-            "a motor command older than this is replaced by RELEASE (s)", False, 0.01, 10.0))
+            "a motor command older than this is replaced by RELEASE (s)", lo=0.01, hi=10.0))
         d("stale_reading_s", 0.1, _descriptor(
-            "a force reading older than this makes the driver command RELEASE (s)", False,
-            0.01, 10.0))
+            "a force reading older than this makes the driver command RELEASE (s)",
+            lo=0.01, hi=10.0))
         d("tension_limit_n", 45.0, _descriptor(
-            "hard per-tendon tension limit: above it that motor is released (N)", False,
-            0.1, 50.0))
+            "hard per-tendon tension limit: above it that motor is released (N)",
+            lo=0.1, hi=50.0))
         d("motor_polarity", [1, 1], _descriptor(
-            "per motor +1/-1: sign that makes a positive duty pull its tendon", True))
+            "per motor +1/-1: sign that makes a positive duty pull its tendon", read_only=True))
         d("hello_timeout_s", 5.0, _descriptor(
-            "longest wait for the firmware's HELLO after opening the port (s)", True, 0.1, 60.0))
+            "longest wait for the firmware's HELLO after opening the port (s)", read_only=True,
+            lo=0.1, hi=60.0))
         d("silence_timeout_s", 0.5, _descriptor(
-            "no valid frame for this long: the link is closed and reopened (s)", True,
-            0.05, 60.0))
+            "no valid frame for this long: the link is closed and reopened (s)", read_only=True,
+            lo=0.05, hi=60.0))
         d("reconnect.initial_delay_s", 0.1, _descriptor(
-            "first reconnect delay, doubled after each failure (s)", True, 0.01, 10.0))
-        d("reconnect.max_delay_s", 1.0, _descriptor("longest reconnect delay (s)", True,
-                                                    0.01, 60.0))
+            "first reconnect delay, doubled after each failure (s)", read_only=True,
+            lo=0.01, hi=10.0))
+        d("reconnect.max_delay_s", 1.0, _descriptor("longest reconnect delay (s)", read_only=True,
+                                                    lo=0.01, hi=60.0))
         d("amplifier", "adc", _descriptor(
             "force amplifier wiring: adc (PMX analog outputs into the Arduino ADC) or pmx "
-            "(PMX over Ethernet, ASCII on TCP port 55000)", True))
+            "(PMX over Ethernet, ASCII on TCP port 55000)", read_only=True))
         d("adc.offset_counts", [102.0, 102.0], _descriptor(
             "per-channel ADC reading at zero tension (counts)"))
         d("adc.gain_n_per_count", [1.0 / 18.0, 1.0 / 18.0], _descriptor(
             "per-channel tension per ADC count (N/count)"))
         d("pmx.url", "socket://192.168.1.100:55000", _descriptor(
-            "serial_for_url URL of the PMX command interface", True))
+            "serial_for_url URL of the PMX command interface", read_only=True))
         d("pmx.value_query", "MSV?", _descriptor(
             "PMX command answered by both channels' measured values (see the PMX manual)",
-            True))
+            read_only=True))
         d("pmx.setup_commands", [""], _descriptor(
             "PMX commands sent after connecting, each answered 0 (empty strings skipped)",
-            True))
-        d("pmx.timeout_s", 0.2, _descriptor("PMX answer timeout (s)", True, 0.01, 10.0))
+            read_only=True))
+        d("pmx.timeout_s", 0.2, _descriptor("PMX answer timeout (s)", read_only=True,
+                                            lo=0.01, hi=10.0))
         d("pmx.offset", [0.0, 0.0], _descriptor("per-channel PMX value at zero tension"))
         d("pmx.gain_n_per_unit", [1.0, 1.0], _descriptor(
             "per-channel tension per PMX unit (N/unit)"))
-        d("tare_samples", 50, _descriptor("samples averaged by ~/tare (-)", True, 1, 10000,
-                                          integer=True))
-        d("diagnostics_period_s", 0.1, _descriptor("period of /diagnostics (s)", True,
-                                                   0.02, 60.0))
+        d("tare_samples", 50, _descriptor("samples averaged by ~/tare (-)", read_only=True,
+                                          lo=1, hi=10000, integer=True))
+        d("diagnostics_period_s", 0.1, _descriptor("period of /diagnostics (s)", read_only=True,
+                                                   lo=0.02, hi=60.0))
 
     def _param(self, name):
         return self.get_parameter(name).value
