@@ -54,6 +54,15 @@ class Rig:
         assert ok, "no tendon_tensions from the driver:\n" + self.output()
         assert self.proc.poll() is None
 
+    def motors_apply(self, counts, timeout_s=5.0) -> bool:
+        """Whether the fake's motors apply the duty ``counts`` within ``timeout_s``."""
+        return wait_until(lambda: self.fake.applied_duties == counts, timeout_s)
+
+    def drive(self, d1, d2, counts) -> None:
+        """Stream the duties [d1, d2] and wait until the fake's motors apply ``counts``."""
+        self.client.stream(d1, d2)
+        assert self.motors_apply(counts), self.fake.applied_duties
+
     def diag(self, predicate, timeout_s=TIMEOUT_S, since=None):
         """First /diagnostics status (received after ``since``) that satisfies predicate."""
         since = time.monotonic() if since is None else since
@@ -126,9 +135,7 @@ def test_tensions_arrive_with_names_units_stamps_at_the_rate(make_rig, rate_hz):
 def test_commands_reach_the_fake_motors(make_rig):
     rig = make_rig()
     rig.wait_streaming()
-    rig.client.stream(0.5, -0.25)
-    assert wait_until(lambda: rig.fake.applied_duties == (2048, -1024), 5.0), \
-        rig.fake.applied_duties
+    rig.drive(0.5, -0.25, (2048, -1024))
     # positive duty pulls: tendon 1's tension rises on the topic
     assert wait_until(lambda: rig.client.rec.tensions[-1].msg.effort[0] > 5.0, 5.0)
     rig.client.stop_stream()
@@ -139,11 +146,10 @@ def test_commands_reach_the_fake_motors(make_rig):
 def test_command_timeout_commands_release(make_rig):
     rig = make_rig()
     rig.wait_streaming()
-    rig.client.stream(0.4, 0.4)
-    assert wait_until(lambda: rig.fake.applied_duties == (1638, 1638), 5.0)
+    rig.drive(0.4, 0.4, (1638, 1638))
     rig.client.stop_stream()
     last_sent = rig.client.last_command_sent_s
-    assert wait_until(lambda: rig.fake.applied_duties == (0, 0), 2.0)
+    assert rig.motors_apply((0, 0), 2.0)
     change = next(c for c in rig.fake.history_since(last_sent) if c.duty_1 == 0)
     dt = change.time_s - last_sent
     print(f"command timeout: released {dt * 1e3:.0f} ms after the last command")
@@ -156,8 +162,7 @@ def test_command_timeout_commands_release(make_rig):
 def test_nan_and_out_of_range_commands_are_rejected(make_rig):
     rig = make_rig()
     rig.wait_streaming()
-    rig.client.stream(0.4, 0.2)
-    assert wait_until(lambda: rig.fake.applied_duties == (1638, 819), 5.0)
+    rig.drive(0.4, 0.2, (1638, 819))
     t0 = time.monotonic()
     for bad in ([math.nan, 0.1], [0.1, math.inf], [1.5, 0.0]):
         rig.client.pub.publish(Float64MultiArray(data=bad))
@@ -171,8 +176,7 @@ def test_nan_and_out_of_range_commands_are_rejected(make_rig):
 def test_over_limit_tension_releases_that_motor(make_rig):
     rig = make_rig(plant=holding_plant())
     rig.wait_streaming()
-    rig.client.stream(0.3, 0.3)
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    rig.drive(0.3, 0.3, (1228, 1228))
     t0 = time.monotonic()
     rig.plant.set_tensions_n(48.0, 5.0)
     assert wait_until(lambda: any(c.duty_1 == 0 and c.duty_2 == 1228
@@ -187,8 +191,7 @@ def test_over_limit_tension_releases_that_motor(make_rig):
 def test_unplug_reports_error_and_replug_recovers(make_rig):
     rig = make_rig()
     rig.wait_streaming()
-    rig.client.stream(0.3, 0.3)
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    rig.drive(0.3, 0.3, (1228, 1228))
     t0 = time.monotonic()
     rig.fake.disappear()
     assert rig.fake.applied_duties == (0, 0)    # no power, no motion
@@ -204,7 +207,7 @@ def test_unplug_reports_error_and_replug_recovers(make_rig):
         "no tensions after the device returned"
     back = rig.client.rec.tensions_since(t1)[0].time_s - t1
     print(f"replug: tensions again after {back:.2f} s (reset delay {rig.fake.reset_delay_s} s)")
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    assert rig.motors_apply((1228, 1228))
     ok = rig.diag(lambda s: s.level == s.OK and int(diag_value(s, "reconnects")) >= 1,
                   since=t1)
     assert ok is not None
@@ -229,19 +232,18 @@ def test_firmware_watchdog_releases_when_commands_stop_arriving(make_rig):
     within 200 +- 50 ms of the last valid command."""
     rig = make_rig()
     rig.wait_streaming()
-    rig.client.stream(0.3, 0.3)
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    rig.drive(0.3, 0.3, (1228, 1228))
     trips = rig.fake.watchdog_trips   # a loaded machine may have tripped it already
     rig.fake.deaf = True
     t0 = time.monotonic()
-    assert wait_until(lambda: rig.fake.applied_duties == (0, 0), 2.0)
+    assert rig.motors_apply((0, 0), 2.0)
     (trip,) = [c for c in rig.fake.history_since(t0) if c.reason == "watchdog"]
     wd = trip.time_s - rig.fake.last_command_time_s
     print(f"watchdog: released {wd * 1e3:.0f} ms after the last valid command")
     assert 0.2 <= wd <= 0.2 + 0.05 + SLACK_S
     assert rig.fake.watchdog_trips == trips + 1
     rig.fake.deaf = False
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    assert rig.motors_apply((1228, 1228))
     st = rig.diag(lambda s: diag_value(s, "watchdog trips (device)") == str(trips + 1))
     assert st is not None
     rig.client.stop_stream()
@@ -320,12 +322,11 @@ def test_lifecycle_transitions_repeatedly_and_deactivate_releases(make_rig):
         assert _state(rig) == "inactive"
         assert _transition(rig, Transition.TRANSITION_ACTIVATE)
         assert _state(rig) == "active"
-        rig.client.stream(0.3, 0.3)
-        assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+        rig.drive(0.3, 0.3, (1228, 1228))
         assert _transition(rig, Transition.TRANSITION_DEACTIVATE)
         assert _state(rig) == "inactive"
         # released at once, and kept released while commands still arrive
-        assert wait_until(lambda: rig.fake.applied_duties == (0, 0), 1.0)
+        assert rig.motors_apply((0, 0), 1.0)
         time.sleep(0.3)
         assert rig.fake.applied_duties == (0, 0)
         rig.client.stop_stream()
@@ -367,11 +368,10 @@ def test_stale_force_reading_commands_release(make_rig):
     driver commands RELEASE although fresh motor commands keep arriving."""
     rig = make_rig("pmx.timeout_s:=0.5", pmx=True)
     rig.wait_streaming(10)
-    rig.client.stream(0.3, 0.3)
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    rig.drive(0.3, 0.3, (1228, 1228))
     t0 = time.monotonic()
     rig.pmx.silent = True
-    assert wait_until(lambda: rig.fake.applied_duties == (0, 0), 2.0)
+    assert rig.motors_apply((0, 0), 2.0)
     change = next(c for c in rig.fake.history_since(t0) if c.duty_1 == 0)
     print(f"stale reading: released {(change.time_s - t0) * 1e3:.0f} ms after the PMX fell "
           "silent")
@@ -379,5 +379,5 @@ def test_stale_force_reading_commands_release(make_rig):
     st = rig.diag(lambda s: int(diag_value(s, "stale readings")) >= 1, since=t0)
     assert st is not None
     rig.pmx.silent = False
-    assert wait_until(lambda: rig.fake.applied_duties == (1228, 1228), 5.0)
+    assert rig.motors_apply((1228, 1228))
     rig.client.stop_stream()
