@@ -121,12 +121,17 @@ class Uno:
             self.proc.kill()
             self.proc.wait()
 
+    def __enter__(self) -> Uno:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
 
 @pytest.fixture
 def uno(build, tmp_path):
-    board = Uno(build, tmp_path)
-    yield board
-    board.close()
+    with Uno(build, tmp_path) as board:
+        yield board
 
 
 class DirectPort:
@@ -165,54 +170,55 @@ class DirectPort:
     def close(self) -> None:
         self.serial.close()
 
+    def __enter__(self) -> DirectPort:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
 
 # ------------------------------------------------------------------ the emulated board alone
 def test_reset_on_open_hello_and_watchdog_release(build, tmp_path):
     """Held in reset until the port is opened; HELLO after the reset; a command reaches the
     PCA9685; without further commands the firmware releases both motors in 200 +- 50 ms
     (measured from the last command's bytes entering the MCU's UART, as the harness logs)."""
-    uno = Uno(build, tmp_path)
-    time.sleep(0.1)
-    assert not uno.events("RESET"), "the MCU must stay in reset until the port is opened"
-    host = DirectPort(uno.port)
-    try:
-        t_open = time.monotonic()
-        hello = host.wait_for(p.Hello, timeout_s=5.0)
-        assert hello is not None and hello.protocol_version == p.PROTOCOL_VERSION
-        assert hello.watchdog_ms == 200
-        (reset,) = uno.events("RESET")
-        assert reset.time_s - t_open >= RESET_DELAY_MS * 1e-3 - 0.05
-        assert uno.motor(1) is None or uno.motor(1)[0] == "RELEASE"
-        adc = host.wait_for(p.AdcReading)
-        assert (adc.counts_1, adc.counts_2) == (102, 204)
+    with Uno(build, tmp_path) as uno:
+        time.sleep(0.1)
+        assert not uno.events("RESET"), "the MCU must stay in reset until the port is opened"
+        with DirectPort(uno.port) as host:
+            t_open = time.monotonic()
+            hello = host.wait_for(p.Hello, timeout_s=5.0)
+            assert hello is not None and hello.protocol_version == p.PROTOCOL_VERSION
+            assert hello.watchdog_ms == 200
+            (reset,) = uno.events("RESET")
+            assert reset.time_s - t_open >= RESET_DELAY_MS * 1e-3 - 0.05
+            assert uno.motor(1) is None or uno.motor(1)[0] == "RELEASE"
+            adc = host.wait_for(p.AdcReading)
+            assert (adc.counts_1, adc.counts_2) == (102, 204)
 
-        # commands at 50 Hz for 0.4 s, then silence
-        last = 0.0
-        for _ in range(20):
-            last = host.send(p.MotorCommand(1000, -3000))
-            host.pump(0.02)
-        assert wait_until(lambda: uno.motor(1) == ("FORWARD", 1000)
-                          and uno.motor(2) == ("BACKWARD", -3000), 2.0), uno.events("MOTOR")
-        released = wait_until(lambda: uno.motor(1, since=last) == ("RELEASE", 0)
-                              and uno.motor(2, since=last) == ("RELEASE", 0), 2.0)
-        assert released, uno.events("MOTOR", since=last)
-        t_release = max(e.time_s for e in uno.events("MOTOR", since=last))
-        t_rx = max(e.time_s for e in uno.events("RX") if e.time_s < t_release)
-        dt_ms = (t_release - t_rx) * 1e3
-        print(f"firmware watchdog: both motors released {dt_ms:.1f} ms after the last command "
-              f"reached the MCU ({(t_release - last) * 1e3:.1f} ms after the host sent it)")
-        assert 150.0 <= dt_ms <= 250.0
-        status = host.wait_for(p.Status, pred=lambda s: s.watchdog_trips >= 1)
-        assert status is not None and status.flags & p.StatusFlag.WATCHDOG_TRIPPED
-        assert status.flags & p.StatusFlag.MOTORS_RELEASED and status.watchdog_trips >= 1
-    finally:
-        host.close()
-        uno.close()
+            # commands at 50 Hz for 0.4 s, then silence
+            last = 0.0
+            for _ in range(20):
+                last = host.send(p.MotorCommand(1000, -3000))
+                host.pump(0.02)
+            assert wait_until(lambda: uno.motor(1) == ("FORWARD", 1000)
+                              and uno.motor(2) == ("BACKWARD", -3000), 2.0), uno.events("MOTOR")
+            released = wait_until(lambda: uno.motor(1, since=last) == ("RELEASE", 0)
+                                  and uno.motor(2, since=last) == ("RELEASE", 0), 2.0)
+            assert released, uno.events("MOTOR", since=last)
+            t_release = max(e.time_s for e in uno.events("MOTOR", since=last))
+            t_rx = max(e.time_s for e in uno.events("RX") if e.time_s < t_release)
+            dt_ms = (t_release - t_rx) * 1e3
+            print(f"firmware watchdog: both motors released {dt_ms:.1f} ms after the last command "
+                  f"reached the MCU ({(t_release - last) * 1e3:.1f} ms after the host sent it)")
+            assert 150.0 <= dt_ms <= 250.0
+            status = host.wait_for(p.Status, pred=lambda s: s.watchdog_trips >= 1)
+            assert status is not None and status.flags & p.StatusFlag.WATCHDOG_TRIPPED
+            assert status.flags & p.StatusFlag.MOTORS_RELEASED and status.watchdog_trips >= 1
 
 
 def test_corrupted_frames_are_rejected_and_counted(uno):
-    host = DirectPort(uno.port)
-    try:
+    with DirectPort(uno.port) as host:
         assert host.wait_for(p.Hello, timeout_s=5.0) is not None
         t0 = time.monotonic()
         base = host.wait_for(p.Status, since=t0)
@@ -239,8 +245,6 @@ def test_corrupted_frames_are_rejected_and_counted(uno):
         # a valid frame right after is still decoded (resynchronisation)
         host.send(p.MotorCommand(2000, 2000))
         assert wait_until(lambda: uno.motor(1, since=t0) == ("FORWARD", 2000), 2.0)
-    finally:
-        host.close()
 
 
 # ------------------------------------------------------------------ with the driver node
@@ -359,8 +363,7 @@ def test_port_reopen_resets_the_board_and_the_driver_recovers(rig):
 def test_driver_restart_resets_the_board_again(build, tmp_path, ros_context):
     """Closing the port (driver stopped) and opening it again (new driver) resets the board:
     the new driver completes its handshake with a freshly booted firmware."""
-    uno = Uno(build, tmp_path)
-    try:
+    with Uno(build, tmp_path) as uno:
         first = Rig(uno, ros_context, "fw_sim_restart_a")
         first.wait_streaming()
         first.close()
@@ -372,27 +375,19 @@ def test_driver_restart_resets_the_board_again(build, tmp_path, ros_context):
             assert len(uno.events("RESET", t0)) == 1 and len(uno.events("RESET")) == 2
         finally:
             second.close()
-    finally:
-        uno.close()
 
 
 def test_harness_without_pca_reports_a_driver_fault(build, tmp_path):
-    uno = Uno(build, tmp_path, "--no-pca")
-    host = DirectPort(uno.port)
-    try:
+    with Uno(build, tmp_path, "--no-pca") as uno, DirectPort(uno.port) as host:
         assert host.wait_for(p.Hello, timeout_s=5.0) is not None
         status = host.wait_for(p.Status, since=time.monotonic())
         assert status.flags & p.StatusFlag.DRIVER_FAULT
         assert not uno.events("I2C")
-    finally:
-        host.close()
-        uno.close()
 
 
 def test_harness_paces_to_wall_clock(uno):
     """millis() tracks wall time: the firmware's ADC time stamps advance like time.monotonic()."""
-    host = DirectPort(uno.port)
-    try:
+    with DirectPort(uno.port) as host:
         assert host.wait_for(p.Hello, timeout_s=5.0) is not None
         host.pump(0.1)
         host.frames.clear()
@@ -404,6 +399,4 @@ def test_harness_paces_to_wall_clock(uno):
         print(f"emulated/wall time: {ratio:.4f} over {t_b - t_a:.2f} s, {len(adc)} ADC frames")
         assert 0.9 <= ratio <= 1.1
         assert len(adc) >= 150            # 100 Hz default sample period
-    finally:
-        host.close()
 
