@@ -48,7 +48,7 @@ def test_every_parameter_in_the_yaml_is_declared(ros_context):
     node = DriverNode(context=ros_context,
                       parameter_overrides=[rclpy.parameter.Parameter("autostart", value=False)])
     try:
-        declared = set(node._parameters)
+        declared = set(node.list_parameters([], 0).names)   # every name, at any depth
         assert node.get_parameter("port").value == "/dev/ttyACM0"
         assert node.get_parameter("command_timeout_s").value == 0.15
         assert node.get_parameter("tension_limit_n").value == 45.0
