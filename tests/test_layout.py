@@ -1,7 +1,8 @@
 """House rules of the source tree that a reader relies on (CONTRIBUTING.md):
 
 * no module uses a private name (``_name``) of another module of the project: not by
-  ``from x import _name``, not as ``module._name``, not by importing a private module;
+  ``from x import _name``, not as ``module._name`` or ``obj._name`` (only ``self._name`` and
+  ``cls._name``), not by importing a private module;
 * the numerical cores and pure modules never import rclpy (pure core, thin node).
 
 Checked on the source text (``ast``), so it covers code that no test runs.
@@ -42,7 +43,7 @@ def _project_module(node: ast.ImportFrom) -> bool:
 def private_uses(path: Path) -> list[str]:
     """Where ``path`` uses a private name of another project module (line: what)."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    found, imported = [], set()
+    found = []
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and _project_module(node):
             parts = (node.module or "").split(".")
@@ -53,18 +54,19 @@ def private_uses(path: Path) -> list[str]:
                 if _private(alias.name):
                     found.append(f"{node.lineno}: imports {alias.name} from "
                                  f"{'.' * node.level}{node.module or ''}")
-                imported.add(alias.asname or alias.name)
         elif isinstance(node, ast.Import):
             for alias in node.names:
                 parts = alias.name.split(".")
                 if parts[0] in PROJECT:
                     if any(_private(p) for p in parts):
                         found.append(f"{node.lineno}: import {alias.name} (a private module)")
-                    imported.add(alias.asname or parts[0])
     for node in ast.walk(tree):
+        # a private attribute of anything but the object itself: another module's object
+        # (or module); ``self._x``/``cls._x`` inside a class are its own
         if (isinstance(node, ast.Attribute) and _private(node.attr)
-                and isinstance(node.value, ast.Name) and node.value.id in imported):
-            found.append(f"{node.lineno}: {node.value.id}.{node.attr}")
+                and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))):
+            owner = node.value.id if isinstance(node.value, ast.Name) else "(expression)"
+            found.append(f"{node.lineno}: {owner}.{node.attr}")
     return found
 
 
@@ -95,9 +97,11 @@ def test_the_check_finds_what_it_looks_for(tmp_path):
                     "from tdcr_softening import bringup\n"
                     "x = st._disk_states\n"
                     "bringup._stop([])\n"
-                    "self._ok = st.stability\n")
+                    "self._ok = st.stability\n"
+                    "result = st.stability(None)._cache\n"
+                    "def f(plant):\n    return plant._offset\n")
     found = private_uses(code)
-    assert len(found) == 4, found
+    assert len(found) == 6, found
     assert any("_newton" in f for f in found) and any("_jit" in f for f in found)
     assert any("st._disk_states" in f for f in found) and any("bringup._stop" in f
                                                               for f in found)

@@ -150,7 +150,7 @@ def test_tip_force_offset_is_linearised_and_its_loop_is_stable(tensions):
     assert paths.refresh(*t, tip)
     h = 1e-3
     o0 = _path_shortening(design, *t, tip) - _path_shortening(design, *t, weight_force(0.0))
-    assert paths._offset_target == pytest.approx(o0, abs=1e-9)
+    assert paths.offset_target == pytest.approx(o0, abs=1e-9)
     ref = np.zeros((2, 2))
     for j in range(2):
         tj = t.copy()
@@ -158,7 +158,7 @@ def test_tip_force_offset_is_linearised_and_its_loop_is_stable(tensions):
         ref[:, j] = (_path_shortening(design, *tj, tip)
                      - _path_shortening(design, *tj, weight_force(0.0)) - o0) / h
     np.testing.assert_allclose(paths.offset_gradient, ref, rtol=0.05, atol=1e-7)
-    paths.offset = paths._offset_target.copy()  # the filter settled
+    paths.offset = paths.offset_target.copy()  # the filter settled
     s0, grad = paths.shortening(t)
     step = np.array([0.1, -0.1])
     s1, _ = paths.shortening(t + step)

@@ -5,18 +5,17 @@ from __future__ import annotations
 
 import time
 
+import numpy as np
 import pytest
+from support.waiting import wait_for
 
 from tdcr_driver import protocol as p
 from tdcr_driver.amplifier import AdcAmplifier, ChannelCalibration, PmxAmplifier, PmxError
-from tdcr_driver.fake_device import (
-    FakeArduino,
-    FakePmxServer,
-    FakeTendonPlant,
-    PlantParameters,
-    wait_for,
-)
+from tdcr_driver.fakes.arduino import FakeArduino
+from tdcr_driver.fakes.pmx import FakePmxServer
+from tdcr_driver.fakes.shared_plant import SharedRigPlant
 from tdcr_driver.links import Backoff, Link, LinkError
+from tdcr_driver.plant import MotorParams, RigParams, RigPlant
 
 
 @pytest.fixture
@@ -178,15 +177,34 @@ def test_fake_fault_injection_garbage_corruption_silence(fake):
         assert time.monotonic() - t0 >= 0.15
 
 
-def test_plant_pulls_towards_stall_tension_and_backdrives_when_released():
-    plant = FakeTendonPlant(PlantParameters(noise_n=0.0))
-    for _ in range(3000):               # 3 s at 1 ms: 12 time constants
-        plant.step(0.001, (0.4, 0.0))
-    t1, t2 = plant.tensions_n()
-    assert t1 == pytest.approx(0.4 * 50.0, rel=1e-3) and t2 == 0.0
-    for _ in range(500):
-        plant.step(0.001, (0.0, 0.0))
-    assert plant.tensions_n()[0] < t1 * 0.8   # released: the spring back-drives the motor
+# ------------------------------------------------------------------ the rig plant in the fakes
+def test_forced_tensions_are_measured_at_once():
+    plant = RigPlant(RigParams(sensor_noise_n=0.0))
+    plant.set_tensions_n(12.0, 3.0)
+    assert tuple(plant.tensions_n) == (12.0, 3.0)
+    assert plant.measure() == (12.0, 3.0)           # the amplifier's filter settled on them
+    assert np.all(plant.speed_rad_s == 0.0)
+    with pytest.raises(ValueError, match="tensions"):
+        plant.set_tensions_n(-1.0, 0.0)
+
+
+def test_released_motors_are_back_driven_unless_the_gear_is_self_locking():
+    free = RigPlant(RigParams(sensor_noise_n=0.0))
+    locked = RigPlant(RigParams(sensor_noise_n=0.0, motor=MotorParams(self_locking=True)))
+    for plant in (free, locked):
+        plant.set_tensions_n(12.0, 3.0)
+        plant.step(1.0)                                 # duty 0: released
+    assert free.tensions_n[0] < 0.5 * 12.0
+    np.testing.assert_allclose(locked.tensions_n, [12.0, 3.0], atol=1e-9)
+    locked.set_duty(0.0, 0.3)                           # a self-locking gear still pulls ...
+    locked.step(3.0)
+    assert locked.tensions_n[1] == pytest.approx(0.3 * locked.params.stall_tension_n, rel=1e-3)
+    assert locked.tensions_n[0] > 12.0                  # ... and the held tendon takes the bend
+    locked.set_duty(-0.2, -0.2)                         # and unwinds under a negative duty
+    locked.step(2.0)
+    assert tuple(locked.tensions_n) == (0.0, 0.0)
+    with pytest.raises(ValueError, match="self_locking"):
+        MotorParams(self_locking=1)
 
 
 # ------------------------------------------------------------------ amplifiers
@@ -212,7 +230,7 @@ def test_calibration_is_validated():
 
 
 def test_pmx_amplifier_against_the_fake_server():
-    plant = FakeTendonPlant(PlantParameters(noise_n=0.0))
+    plant = SharedRigPlant(RigPlant(RigParams(sensor_noise_n=0.0)))
     plant.set_tensions_n(4.0, 9.0)
     server = FakePmxServer(plant).start()
     try:

@@ -8,7 +8,9 @@ Per tendon j (1, 2), from the motor command to the measured tension:
   output shaft (speed ``w``, angle ``phi``; ``eta`` applied in both directions of power flow).
 * **Gear friction** at the output: Coulomb friction smoothed by ``tanh(w / w_s)`` plus viscous
   friction. The smoothing removes stick-slip (a documented simplification): at rest the
-  friction is zero, so the stall tension is exactly ``eta N k_t V_s d / (R r_p)``.
+  friction is zero, so the stall tension is exactly ``eta N k_t V_s d / (R r_p)``. The rig's
+  gears are back-drivable; ``MotorParams.self_locking`` models one that is not (a worm gear
+  or a brake): the output then never turns backwards unless the duty is negative.
 * **Pulley** of radius ``r_p``: the tendon is wound up by ``q = r_p phi``.
 * **Tendon compliance** ``k_s`` (N/m) in series with **the robot**: the take-up goes into the
   tendon's elongation and into the change of its path through the robot,
@@ -37,7 +39,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -48,7 +50,8 @@ __all__ = ["MotorParams", "RigParams", "RigPlant", "TendonPaths", "tendon_path_l
 
 #: Standard gravity (m/s^2), for hung weights.
 STANDARD_GRAVITY = 9.80665
-#: Tension step (N) of the forward differences of the path lengths.
+#: Newton iterations of the tension solve per substep at the most (a few suffice: the tensions
+#: change little per substep, and the solve starts from the previous ones).
 NEWTON_ITERATIONS = 4
 #: Wall-clock bound (s) of one statics solve inside the plant (a failed refresh keeps the last
 #: linearisation, so the simulation never stalls on the solver).
@@ -57,6 +60,28 @@ STATICS_TIME_LIMIT_S = 0.05
 PATH_PROBE_N = 0.5
 #: Tension step (N) of the forward differences of the tip-force offset's gradient.
 OFFSET_GRADIENT_STEP_N = 0.05
+#: ``field`` metadata of a parameter that may be 0; every other number of :class:`MotorParams`
+#: and :class:`RigParams` must be > 0 (:func:`_check_numbers`).
+_MAY_BE_ZERO = {"may_be_zero": True}
+
+
+def _may_be_zero(default: float):
+    """A number parameter that may be 0 (the others must be > 0)."""
+    return field(default=default, metadata=_MAY_BE_ZERO)
+
+
+def _check_numbers(params, prefix: str = "") -> None:
+    """Every number of the dataclass ``params`` (the fields with a float default) finite and
+    > 0, or >= 0 where declared with :func:`_may_be_zero`; else a ValueError naming the field."""
+    for f in fields(params):
+        if not isinstance(f.default, float):
+            continue
+        value = getattr(params, f.name)
+        zero_ok = f.metadata.get("may_be_zero", False)
+        if (not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0
+                or (value == 0 and not zero_ok)):
+            raise ValueError(f"{prefix}{f.name} must be finite and {'>=' if zero_ok else '>'} 0, "
+                             f"got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -75,21 +100,21 @@ class MotorParams:
     gear_efficiency: float = 0.75
     rotor_inertia_kg_m2: float = 1.0e-7
     #: Coulomb friction torque of the gear at the output shaft (N m).
-    coulomb_friction_nm: float = 0.01
+    coulomb_friction_nm: float = _may_be_zero(0.01)
     #: Speed (rad/s, output) over which the Coulomb friction is smoothed (tanh).
     friction_smoothing_rad_s: float = 0.5
     #: Viscous friction (gear losses) at the output (N m s / rad): with it the motor does not
     #: ring on a stiff tendon (damping ratio ~1 on the straight robot).
-    viscous_friction_nm_s: float = 0.05
+    viscous_friction_nm_s: float = _may_be_zero(0.05)
+    #: The tendon cannot back-drive the gear (a worm gear, or a brake on the output): its
+    #: tension never turns the output backwards, only a negative duty does. The rig's spur gear
+    #: motors are back-drivable; the driver tests hold a forced tension with a self-locking one.
+    self_locking: bool = False
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise ValueError(f"motor {name} must be finite and >= 0, got {value!r}")
-        for name in ("supply_voltage_v", "resistance_ohm", "torque_constant", "gear_ratio",
-                     "gear_efficiency", "rotor_inertia_kg_m2", "friction_smoothing_rad_s"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"motor {name} must be > 0, got {getattr(self, name)!r}")
+        _check_numbers(self, "motor ")
+        if not isinstance(self.self_locking, bool):
+            raise ValueError(f"motor self_locking must be a bool, got {self.self_locking!r}")
 
     @property
     def output_inertia_kg_m2(self) -> float:
@@ -117,8 +142,8 @@ class RigParams:
     pulley_radius_m: float = 0.01
     tendon_stiffness_n_per_m: float = 2.0e4
     #: take-up (m) still needed before a tendon is taut at start (0: just taut).
-    initial_slack_m: float = 0.0
-    sensor_noise_n: float = 0.05
+    initial_slack_m: float = _may_be_zero(0.0)
+    sensor_noise_n: float = _may_be_zero(0.05)
     sensor_cutoff_hz: float = 20.0
     substep_s: float = 1.0e-3
     statics_period_s: float = 0.02
@@ -127,15 +152,7 @@ class RigParams:
     def __post_init__(self) -> None:
         if not isinstance(self.design, RobotDesign):
             raise ValueError(f"design must be a RobotDesign, got {self.design!r}")
-        for name in ("pulley_radius_m", "tendon_stiffness_n_per_m", "sensor_cutoff_hz",
-                     "substep_s", "statics_period_s"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        for name in ("initial_slack_m", "sensor_noise_n"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+        _check_numbers(self)
 
     @property
     def stall_tension_n(self) -> float:
@@ -214,7 +231,8 @@ class TendonPaths:
         self.solves = 0
         self.last_failure = None
         self.offset = np.zeros(2)
-        self._offset_target = np.zeros(2)
+        #: the tip-force offset (m) of the last refresh, which the filtered ``offset`` follows
+        self.offset_target = np.zeros(2)
         #: ``J = do/dT`` (2x2, m/N) at the tensions ``_offset_at`` (N) of the last refresh.
         self.offset_gradient = np.zeros((2, 2))
         self._offset_at = np.zeros(2)
@@ -250,7 +268,7 @@ class TendonPaths:
             return False
         self.result = r
         if tip.magnitude_n == 0.0:
-            self._offset_target = np.zeros(2)
+            self.offset_target = np.zeros(2)
             self.offset_gradient = np.zeros((2, 2))
             self._offset_at = np.array([t1, t2])
             return True
@@ -271,7 +289,7 @@ class TendonPaths:
                 return False
             self._probes[j] = (rf, r0)
             grad[:, j] = (_shortening(rf) - _shortening(r0) - target) / h
-        self._offset_target = target
+        self.offset_target = target
         self.offset_gradient = grad
         self._offset_at = np.array([t1, t2])
         return True
@@ -279,7 +297,7 @@ class TendonPaths:
     def relax_offset(self, dt_s: float) -> None:
         """Move the offset towards its target (first order, ``offset_time_constant_s``)."""
         a = 1.0 - math.exp(-dt_s / self.offset_time_constant_s)
-        self.offset = self.offset + a * (self._offset_target - self.offset)
+        self.offset = self.offset + a * (self.offset_target - self.offset)
 
 
 class RigPlant:
@@ -314,6 +332,22 @@ class RigPlant:
         d = np.array([duty_1, duty_2], dtype=float)
         d[~np.isfinite(d)] = 0.0
         self.duty = np.clip(d, -1.0, 1.0)
+
+    def set_tensions_n(self, tension_1_n: float, tension_2_n: float) -> None:
+        """Force a state (tests: a tension the motors did not make, e.g. one above a limit): the
+        motors at rest with the take-ups that carry these tensions, ``q = T / k_s + s(T)``, and
+        the amplifier's filter settled on them; the statics are re-solved at the next step."""
+        t = np.array([tension_1_n, tension_2_n], dtype=float)
+        if not np.all(np.isfinite(t)) or np.any(t < 0.0):
+            raise ValueError(f"tensions must be finite and >= 0, got ({tension_1_n!r}, "
+                             f"{tension_2_n!r})")
+        p = self.params
+        shortening, _ = self.paths.shortening(t)
+        self.angle_rad = (t / p.tendon_stiffness_n_per_m + shortening) / p.pulley_radius_m
+        self.speed_rad_s = np.zeros(2)
+        self.tensions_n = t
+        self.filtered_n = t.copy()
+        self._next_statics_s = self.time_s
 
     def set_tip_force(self, tip_force: TipForce) -> None:
         """Force on the tip (base frame); takes effect at the next statics refresh."""
@@ -354,7 +388,10 @@ class RigPlant:
         friction = (m.coulomb_friction_nm * np.tanh(w / m.friction_smoothing_rad_s)
                     + m.viscous_friction_nm_s * w)
         load = p.pulley_radius_m * self.tensions_n
-        self.speed_rad_s = w + dt * (drive - load - friction) / m.output_inertia_kg_m2
+        speed = w + dt * (drive - load - friction) / m.output_inertia_kg_m2
+        if m.self_locking:  # the load cannot turn the gear backwards, a negative duty can
+            speed = np.where(self.duty < 0.0, speed, np.maximum(speed, 0.0))
+        self.speed_rad_s = speed
         self.angle_rad = self.angle_rad + dt * self.speed_rad_s
         self.paths.relax_offset(dt)
         self.tensions_n = self._solve_tensions(p.pulley_radius_m * self.angle_rad)
