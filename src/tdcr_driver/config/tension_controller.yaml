@@ -16,7 +16,7 @@
       kp: 0.02                     # (duty/N); 0.01 left a slow ~3 s oscillation when a tendon
                                    # is nearly slack (coupled tendon paths)
       ki: 0.08                     # (duty/(N s))
-      feed_forward: 0.018518518518518517   # (duty/N) = 1 / stall tension at full duty (54 N)
+      feed_forward: 0.016666666666666666   # (duty/N) = 0.9 / stall tension at full duty (54 N)
       setpoint_weight: 1.0         # b of the P term (-): 1 = plain PI
       # differential mode T1 - T2 (the robot bending, ~30x more compliant than the common
       # mode): higher gains settle a 2 -> 15 N step of one tendon in ~1.4 s (0.02/0.08: > 6 s);

@@ -79,6 +79,10 @@ GAIN_PARAMS = {"gains.kp": "kp", "gains.ki": "ki", "gains.feed_forward": "feed_f
                "gains.ki_differential": "ki_differential",
                "gains.setpoint_weight": "setpoint_weight",
                "gains.setpoint_weight_differential": "setpoint_weight_differential"}
+#: Feed-forward (duty/N): 0.9 / the stall tension at full duty (54 N on the rig's motors and
+#: the simulator's plant); 10 % short of the full compensation, so the PI closes the rest and
+#: a rig whose motors stall lower is not over-driven on a setpoint step.
+FEED_FORWARD = 0.9 / 54.0
 #: Pretension is reached when both errors are below this (N) ...
 PRETENSION_TOLERANCE_N = 0.25
 #: Highest rate (Hz) of the watchdog timer of the measurement trigger.
@@ -164,8 +168,8 @@ class TensionControllerNode(Node):
         g = PIGains()
         declare("gains.kp", g.kp, "proportional gain (duty/N)", low=0.0, high=1.0)
         declare("gains.ki", g.ki, "integral gain (duty/(N s))", low=0.0, high=10.0)
-        declare("gains.feed_forward", 1.0 / 54.0, "feed-forward (duty/N; 1/stall tension)",
-                low=0.0, high=1.0)
+        declare("gains.feed_forward", FEED_FORWARD, "feed-forward (duty/N): 0.9 / the stall "
+                "tension at full duty", low=0.0, high=1.0)
         declare("gains.kp_differential", 0.2, "proportional gain of the differential mode "
                 "(T1 - T2) (duty/N)", low=0.0, high=1.0)
         declare("gains.ki_differential", 0.8, "integral gain of the differential mode "
