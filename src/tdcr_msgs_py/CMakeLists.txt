@@ -4,7 +4,7 @@ project(tdcr_msgs_py)
 # colcon / ament_cmake build on a ROS 2 distribution (Jazzy).
 # The same package.xml and msg/ are also built with pip (setup.py + pyproject.toml) against
 # the ROS 2 Jazzy wheels from PyPI; keep both in sync: every file in msg/ and srv/ must be
-# listed here (tests/msgs/test_msgs_build.py checks it).
+# listed here (tests/tdcr_msgs_py/test_msgs_build.py checks it).
 
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)

@@ -35,7 +35,7 @@ _A = np.ascontiguousarray(_dop.A[:_NS, :_NS], dtype=np.float64)
 _B = np.ascontiguousarray(_dop.B, dtype=np.float64)
 
 #: Step size times the rate bound; 0.25 gives ~1e-13 relative flow-map error (measured
-#: against solve_ivp at rtol 1e-13 in tests/model/test_rod.py).
+#: against solve_ivp at rtol 1e-13 in tests/tdcr_model/test_rod.py).
 STEP_RATE = 0.25
 #: Fewest steps per (sub)segment.
 MIN_STEPS = 4

@@ -1,7 +1,7 @@
 """Sanity checks of the paper-style baseline solver (bench/baseline.py) on its own.
 
 Analytic twins: the straight solution for equal tensions, mirror symmetry, and the closed-form
-cantilever elastica (tests/model/elastica_reference.py) for a pure tip force. The
+cantilever elastica (tests/support/elastica.py) for a pure tip force. The
 finite-difference stability criterion and the probe-force tip stiffness of the baseline are
 checked against the fast model (exact variational equations / linearisation), which they must
 reproduce to the finite-difference accuracy.
@@ -9,32 +9,19 @@ reproduce to the finite-difference accuracy.
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from support import references
 
 from tdcr_model.design import preset
 from tdcr_model.stability import stability
 from tdcr_model.statics import forward_statics
 from tdcr_model.stiffness import tip_stiffness
 
-_HERE = Path(__file__).resolve().parent
-
-
-def _load(name: str, path: Path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses resolve annotations through sys.modules
-    spec.loader.exec_module(module)
-    return module
-
-
-baseline = _load("tdcr_bench_baseline", _HERE.parents[1] / "bench" / "baseline.py")
-elastica_reference = _load("tdcr_tests_elastica_reference", _HERE / "elastica_reference.py")
+baseline = references.baseline
+elastica_reference = references.elastica
 
 E_PA = 169.52e9  # Table I
 I_M4 = 5.27e-13  # Table I (5.27e-1 mm^4)

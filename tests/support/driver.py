@@ -1,14 +1,12 @@
-"""Helpers of the driver tests: the driver node in its own process against the fakes, and a
-ROS client in this process that records what the node publishes."""
+"""Helpers of the driver tests (tests/tdcr_driver, tests/graph): the driver node in its own
+process against the fakes, and a ROS client in this process that records what it publishes."""
 
 from __future__ import annotations
 
 import subprocess
-import sys
 import threading
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -18,11 +16,11 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
-from support import waiting as support_waiting
 
-ROOT = Path(__file__).resolve().parents[2]
-BIN = Path(sys.executable).parent
-CONFIG = ROOT / "src" / "tdcr_driver" / "config" / "driver.yaml"
+from support import waiting as support_waiting
+from support.processes import config, start_node
+
+CONFIG = config("tdcr_driver", "driver.yaml")
 TIMEOUT_S = 20.0   # generous: discovery and start-up on a loaded 2-core machine
 
 
@@ -59,22 +57,10 @@ def diag_value(status: DiagnosticStatus, key: str) -> str:
 
 
 def start_driver(port: str, *params: str) -> subprocess.Popen:
-    """``driver_node`` with config/driver.yaml, ``port`` and extra ``name:=value`` params."""
-    args = [str(BIN / "driver_node"), "--ros-args", "--params-file", str(CONFIG),
-            "-p", f"port:={port}"]
-    for prm in params:
-        args += ["-p", prm]
-    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def stop_driver(proc: subprocess.Popen) -> str:
-    proc.terminate()
-    try:
-        out, _ = proc.communicate(timeout=10)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    return out or ""
+    """``driver_node`` with config/driver.yaml, ``port`` and extra ``name:=value`` params
+    (stop it with :func:`support.processes.stop`)."""
+    return start_node("driver_node", "--params-file", str(CONFIG), "-p", f"port:={port}",
+                      *[a for prm in params for a in ("-p", prm)])
 
 
 class RosClient:

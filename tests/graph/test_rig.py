@@ -1,5 +1,5 @@
 """The one-command simulated rig (the README's main job) and the Docker files (the launch files:
-tests/model/test_graph.py)."""
+tests/tdcr_model/test_graph.py)."""
 
 from __future__ import annotations
 

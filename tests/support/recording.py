@@ -1,9 +1,8 @@
-"""Processes and counting subscribers for the recorder tests."""
+"""The recorder tests' stand-in publisher and counting subscribers (processes:
+:mod:`support.processes`)."""
 
 from __future__ import annotations
 
-import subprocess
-import sys
 import threading
 import time
 from collections import defaultdict
@@ -13,30 +12,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 HERE = Path(__file__).resolve().parent
-BIN = Path(sys.executable).parent
 PUBLISHER_SCRIPT = HERE / 'recording_publisher.py'
 
 # the recorder's subscription QoS (its parameters history_depth / sensor_history_depth)
 SENSOR_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE_QOS = QoSProfile(depth=1000)
 LATCHED_QOS = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def start(*cmd: str) -> subprocess.Popen:
-    return subprocess.Popen([str(c) for c in cmd], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
-
-
-def stop(proc: subprocess.Popen, timeout_s: float = 10.0) -> str:
-    """SIGTERM, wait, SIGKILL if needed; the process's output."""
-    if proc.poll() is None:
-        proc.terminate()
-    try:
-        out, _ = proc.communicate(timeout=timeout_s)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        out, _ = proc.communicate()
-    return out or ''
 
 
 def sequence_number(topic: str, msg) -> int:

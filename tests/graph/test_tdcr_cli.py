@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from softening_process import start, stop
+from support.processes import start, stop
 
 BIN = Path(sys.executable).parent
 
@@ -23,7 +23,7 @@ def tdcr(*args, rc=0, timeout=60):
 
 @pytest.fixture(scope="module")
 def nodes():
-    soft = start("--ros-args", "-p", "design.friction_coefficient:=0.0")
+    soft = start("softening_node", "--ros-args", "-p", "design.friction_coefficient:=0.0")
     model = subprocess.Popen([str(BIN / "model_node")], stdout=subprocess.DEVNULL,
                              stderr=subprocess.STDOUT)
     yield

@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
-from softening_process import start, stop
+from support.processes import start, stop
 
 from tdcr_model.design import preset
 from tdcr_model.stiffness import tip_stiffness_at
@@ -24,7 +24,7 @@ RATE = 8.0  # N/s
 
 @pytest.fixture(scope="module")
 def graph(ros_context):
-    proc = start("--ros-args", "-p", "design.friction_coefficient:=0.0",
+    proc = start("softening_node", "--ros-args", "-p", "design.friction_coefficient:=0.0",
                  "-p", f"ramp_rate_n_per_s:={RATE}")
     node = rclpy.create_node("softening_test", context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)

@@ -7,7 +7,7 @@ from importlib import metadata
 from pathlib import Path
 
 import rclpy
-from driver_helpers import BIN, ROOT
+from support.processes import BIN, ROOT
 
 
 def test_console_script_and_share_files_are_installed():
@@ -22,7 +22,7 @@ def test_console_script_and_share_files_are_installed():
 
 def test_driver_defaults(ros_context):
     """(Every parameter of driver.yaml is declared and equals the default:
-    tests/model/test_graph.py.)"""
+    tests/tdcr_model/test_graph.py.)"""
     from tdcr_driver.nodes.driver_node import DriverNode
 
     node = DriverNode(context=ros_context,

@@ -19,19 +19,17 @@ from collections import Counter as Tally
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from recording_processes import (
-    BIN,
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+from support.processes import BIN, start, stop
+from support.recording import (
     LATCHED_QOS,
     PUBLISHER_SCRIPT,
     RELIABLE_QOS,
     SENSOR_QOS,
     Counter,
     sequence_number,
-    start,
-    stop,
 )
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
 
 from tdcr_msgs_py.msg import SofteningState
 from tdcr_softening.bag import (
@@ -61,12 +59,12 @@ def recording(ros_context, tmp_path_factory):
     recorder's output and the type hashes the graph advertised."""
     bag = tmp_path_factory.mktemp('bags') / 'run'
     counter = Counter(ros_context, 'independent_counter', TOPICS)
-    publisher = start(BIN / 'python', PUBLISHER_SCRIPT, '--change-after-s', '2.0')
+    publisher = start(str(BIN / 'python'), PUBLISHER_SCRIPT, '--change-after-s', '2.0')
     recorder = None
     try:
         assert counter.wait_for(lambda: all(counter.count(t) > 0 for t in TOPICS), TIMEOUT_S), \
             'the publisher process did not come up'
-        recorder = start(BIN / 'tdcr_record', '-o', bag)
+        recorder = start('tdcr_record', '-o', bag)
 
         def recorder_subscribed():
             return all(any(i.node_name == 'recorder'
@@ -182,7 +180,7 @@ def test_replay_publishes_the_bag_back(recording, ros_context):
     topics = {**TOPICS, '/tdcr/parameters': (String, LATCHED_QOS)}
     counter = Counter(ros_context, 'replay_counter', topics)
     try:
-        proc = start(BIN / 'tdcr_replay', recording['bag'], '--rate', '2', '--wait-s', '10')
+        proc = start('tdcr_replay', recording['bag'], '--rate', '2', '--wait-s', '10')
         out = proc.communicate(timeout=TIMEOUT_S + RECORD_S)[0]
         assert proc.returncode == 0, out
         for topic in TOPICS:  # reliable ones acknowledged before the replay exits
@@ -205,16 +203,16 @@ def test_replay_publishes_the_bag_back(recording, ros_context):
 
 
 def test_replay_rejects_bad_arguments(recording, tmp_path):
-    proc = start(BIN / 'tdcr_replay', recording['bag'], '--rate', '0')
+    proc = start('tdcr_replay', recording['bag'], '--rate', '0')
     out = proc.communicate(timeout=TIMEOUT_S)[0]
     assert proc.returncode == 2 and '--rate' in out
-    proc = start(BIN / 'tdcr_replay', tmp_path / 'missing')
+    proc = start('tdcr_replay', tmp_path / 'missing')
     out = proc.communicate(timeout=TIMEOUT_S)[0]
     assert proc.returncode != 0 and 'missing' in out
 
 
 def test_recorder_refuses_an_existing_folder(tmp_path):
-    proc = start(BIN / 'tdcr_record', '-o', tmp_path)
+    proc = start('tdcr_record', '-o', tmp_path)
     out = proc.communicate(timeout=TIMEOUT_S)[0]
     assert proc.returncode == 1 and 'exists' in out
 

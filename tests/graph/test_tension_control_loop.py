@@ -5,39 +5,30 @@ process's measurements for the stale-measurement release."""
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 import numpy as np
 import pytest
-from control_processes import CONFIG, start_module, stop
-from loop_probe import RUNNING, TIMEOUT_S, Rig, assess, hold, step_response
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+from support.loop_probe import RUNNING, TIMEOUT_S, Rig, assess, hold, running, step_response
+from support.processes import config, start_node, stop
 
 from tdcr_model.design import preset
 
-SIM = "tdcr_driver.nodes.simulator_node"
-CTRL = "tdcr_driver.nodes.tension_controller_node"
+SIM = "simulator_node"
+CTRL = "tension_controller"
 T_BP = preset("paper-2disk").critical_tension_n
 
 
 @pytest.fixture(scope="module")
 def rig(ros_context):
-    sim = start_module(SIM, "--params-file", str(CONFIG / "simulator.yaml"), "-p", "seed:=3")
-    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"))
-    probe = Rig(ros_context, "control_loop_probe", "/tdcr")
-    try:
-        assert probe.spin(TIMEOUT_S, until=lambda: probe.mode() == RUNNING), \
-            f"controller not running (mode {probe.mode()})"
+    sim = start_node(SIM, "--params-file", str(config("tdcr_driver", "simulator.yaml")), "-p",
+                     "seed:=3")
+    ctrl = start_node(CTRL, "--params-file", str(config("tdcr_driver", "tension_controller.yaml")))
+    with running(ros_context, "control_loop_probe", (ctrl, sim)) as probe:
         yield probe
-    finally:
-        probe.close()
-        for proc in (ctrl, sim):
-            out = stop(proc)
-            if proc.returncode not in (0, -15, 143):
-                print(out, file=sys.stderr)
 
 
 def test_step_both_1_to_10(rig):
@@ -127,7 +118,7 @@ def test_emergency_stop_releases_at_once_until_enabled(rig):
 
 
 def test_stale_measurement_releases_within_three_periods(ros_context):
-    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"),
+    ctrl = start_node(CTRL, "--params-file", str(config("tdcr_driver", "tension_controller.yaml")),
                         "-r", "__ns:=/stale")
     probe = Rig(ros_context, "stale_probe", "/stale")
     pub = probe.node.create_publisher(JointState, "/stale/tendon_tensions",
@@ -160,7 +151,7 @@ def test_measurement_trigger_sends_the_command_in_the_readings_callback(ros_cont
     timer the delay is spread over the period (median ~25 ms). Loose bounds: behaviour, not
     performance (bench/control_bench.py measures that)."""
     ns = f"/trigger_{trigger}"
-    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"),
+    ctrl = start_node(CTRL, "--params-file", str(config("tdcr_driver", "tension_controller.yaml")),
                         "-r", f"__ns:={ns}", "-p", f"loop_trigger:={trigger}",
                         "-p", "start_enabled:=false")
     probe = Rig(ros_context, f"trigger_probe_{trigger}", ns)

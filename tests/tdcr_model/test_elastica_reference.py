@@ -1,24 +1,19 @@
 """Validate the closed-form cantilever elastica against an independent tight ODE shooting.
 
-This tests the *reference* (tests/model/elastica_reference.py) itself, so that the statics
+This tests the *reference* (tests/support/elastica.py) itself, so that the statics
 tests can trust it as an analytic twin.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
+from support import elastica as elastica_reference
 
-_REFERENCE_PATH = Path(__file__).resolve().with_name("elastica_reference.py")
-_spec = importlib.util.spec_from_file_location("tdcr_tests_elastica_reference", _REFERENCE_PATH)
-elastica_reference = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(elastica_reference)
 cantilever_tip = elastica_reference.cantilever_tip
 
 # Agreement required between the closed form and the shooting, relative to L (rad for theta).

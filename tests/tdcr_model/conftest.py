@@ -2,37 +2,21 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
+from support import references
 
 from tdcr_model.design import preset
-
-_HERE = Path(__file__).resolve().parent
-
-
-def load_by_path(name: str, path: Path):
-    """Import a module from a file (the references live outside the installed packages)."""
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module  # dataclasses resolve annotations through sys.modules
-    spec.loader.exec_module(module)
-    return module
 
 
 @pytest.fixture(scope="session")
 def baseline():
     """The paper-style solver (solve_ivp RK45 + scipy.optimize.root), written independently."""
-    return load_by_path("tdcr_bench_baseline", _HERE.parents[1] / "bench" / "baseline.py")
+    return references.baseline
 
 
 @pytest.fixture(scope="session")
 def elastica():
-    return load_by_path("tdcr_tests_elastica_reference", _HERE / "elastica_reference.py")
+    return references.elastica
 
 
 @pytest.fixture(scope="session")

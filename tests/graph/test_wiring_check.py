@@ -11,12 +11,12 @@ import random
 import time
 
 import pytest
-from control_processes import CONFIG, start_module, stop
-from loop_probe import RUNNING, TIMEOUT_S, Rig
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from support.loop_probe import RUNNING, TIMEOUT_S, Rig
+from support.processes import config, start_node, stop
 
-CTRL = "tdcr_driver.nodes.tension_controller_node"
+CTRL = "tension_controller"
 FAULT = 3.0
 STALL_N, TAU_S = 54.0, 0.1
 #: tension of the other tendon per N of the pulled one while its motor's gear holds
@@ -50,7 +50,7 @@ def plant_step(kind: str, duty, tension, dt):
 
 def run_startup(ctx, kind: str, seconds: float):
     ns = f"/wiring_{kind}"
-    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"),
+    ctrl = start_node(CTRL, "--params-file", str(config("tdcr_driver", "tension_controller.yaml")),
                         "-r", f"__ns:={ns}")
     probe = Rig(ctx, f"wiring_probe_{kind}", ns)
     pub = probe.node.create_publisher(JointState, f"{ns}/tendon_tensions",

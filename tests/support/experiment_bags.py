@@ -1,4 +1,4 @@
-"""Synthetic stiffness-experiment bags for tests/softening/test_experiment_analysis.py.
+"""Synthetic stiffness-experiment bags for tests/tdcr_softening/test_experiment_analysis.py.
 
 Real rosbag2 folders written with the project's BagWriter (MCAP or sqlite3); messages built
 and CDR-serialised with the rosbags Jazzy typestore, so the analysis reads them back the way

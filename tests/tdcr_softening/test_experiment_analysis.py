@@ -14,9 +14,9 @@ import sys
 from functools import cache
 from pathlib import Path
 
-import experiment_bags as eb
 import numpy as np
 import pytest
+from support import experiment_bags as eb
 
 from tdcr_model.design import PRESETS
 from tdcr_model.shape import points_from_pointcloud2

@@ -4,13 +4,11 @@ shape and tip, the hung weight, command timeout and faster-than-real-time /clock
 from __future__ import annotations
 
 import math
-import sys
 import time
 
 import numpy as np
 import pytest
 import rclpy
-from control_processes import CONFIG, start_module, stop
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path as PathMsg
 from rclpy.executors import SingleThreadedExecutor
@@ -19,10 +17,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
+from support.processes import config, start_node, stop, stop_all
 
 from tdcr_driver.plant import RigParams
 
-MODULE = "tdcr_driver.nodes.simulator_node"
+MODULE = "simulator_node"
 TIMEOUT_S = 20.0
 
 
@@ -64,16 +63,14 @@ class Probe:
 
 @pytest.fixture(scope="module")
 def simulator(ros_context):
-    proc = start_module(MODULE, "--params-file", str(CONFIG / "simulator.yaml"),
+    proc = start_node(MODULE, "--params-file", str(config("tdcr_driver", "simulator.yaml")),
                         "-p", "seed:=7")
     probe = Probe(ros_context, "simulator_probe")
     assert probe.spin(TIMEOUT_S, until=lambda: len(probe.tensions) > 5), "no tendon_tensions"
     assert proc.poll() is None
     yield proc, probe
     probe.close()
-    out = stop(proc)
-    if proc.returncode not in (0, -15, 143):
-        print(out, file=sys.stderr)
+    stop_all(proc)
 
 
 def test_tensions_like_the_driver_and_the_stall_tension(simulator):
@@ -124,7 +121,7 @@ def test_commands_stopped_release_the_motors(simulator):
 
 
 def test_faster_than_real_time_with_clock(ros_context):
-    proc = start_module(MODULE, "--params-file", str(CONFIG / "simulator.yaml"),
+    proc = start_node(MODULE, "--params-file", str(config("tdcr_driver", "simulator.yaml")),
                         "-p", "time_scale:=3.0", "-p", "publish_clock:=true",
                         "-r", "__ns:=/fast")
     probe = Probe(ros_context, "simulator_clock_probe")

@@ -10,7 +10,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from driver_helpers import ROOT
+from support.processes import ROOT
 
 from tdcr_driver import protocol as p
 

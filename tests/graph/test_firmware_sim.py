@@ -21,15 +21,14 @@ from pathlib import Path
 
 import pytest
 import serial
-from driver_helpers import (
-    ROOT,
+from support.driver import (
     TIMEOUT_S,
     RosClient,
     diag_value,
     start_driver,
-    stop_driver,
     wait_until,
 )
+from support.processes import ROOT, stop
 
 from tdcr_driver import protocol as p
 
@@ -266,7 +265,7 @@ class Rig:
 
     def close(self) -> str:
         self.client.close()
-        return stop_driver(self.proc)
+        return stop(self.proc)
 
 
 @pytest.fixture

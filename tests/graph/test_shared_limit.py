@@ -5,9 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
-import sys
 import time
-from pathlib import Path
 
 import pytest
 import rclpy
@@ -15,14 +13,14 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
-from softening_process import start, stop
+from support.processes import config, start, stop
 
 from tdcr_model.design import preset
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState
 from tdcr_msgs_py.srv import SetSofteningCommand
 
 THETA = -math.pi / 4
-LIMIT_FILE = Path(sys.prefix) / "share" / "tdcr_softening" / "config" / "stability_limit.yaml"
+LIMIT_FILE = config("tdcr_softening", "stability_limit.yaml")
 T_BP = preset("paper-2disk").critical_tension_n
 
 
@@ -30,9 +28,9 @@ T_BP = preset("paper-2disk").critical_tension_n
 def graph(ros_context):
     assert LIMIT_FILE.is_file()
     # the controller without measurements: start-up off, its parameters are what matters here
-    ctrl = start("--ros-args", "--params-file", str(LIMIT_FILE), "-p", "start_enabled:=false",
-                 executable="tension_controller")
-    soft = start("--ros-args", "--params-file", str(LIMIT_FILE),
+    ctrl = start("tension_controller", "--ros-args", "--params-file", str(LIMIT_FILE), "-p",
+                 "start_enabled:=false")
+    soft = start("softening_node", "--ros-args", "--params-file", str(LIMIT_FILE),
                  "-p", "design.friction_coefficient:=0.0", "-p", "ramp_rate_n_per_s:=8.0")
     node = rclpy.create_node("shared_limit_test", context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)

@@ -6,49 +6,59 @@ DDS and at the fake motors."""
 
 from __future__ import annotations
 
-import sys
 import time
 
 import pytest
-from control_processes import CONFIG, start_module, stop
-from loop_probe import RUNNING, TIMEOUT_S, Rig, assess, step_response
 from std_srvs.srv import SetBool, Trigger
+from support.loop_probe import RUNNING, TIMEOUT_S, assess, running, step_response
+from support.processes import config, start_node
 
 from tdcr_driver.fakes.arduino import FakeArduino
 from tdcr_driver.fakes.shared_plant import SharedRigPlant
 from tdcr_driver.plant import RigPlant
 
-DRIVER = "tdcr_driver.nodes.driver_node"
-CTRL = "tdcr_driver.nodes.tension_controller_node"
+DRIVER = "driver_node"
+CTRL = "tension_controller"
 
 
 @pytest.fixture(scope="module")
 def loop(ros_context):
     fake = FakeArduino(SharedRigPlant(RigPlant(seed=5))).start()
-    driver = start_module(DRIVER, "--params-file", str(CONFIG / "driver.yaml"),
+    driver = start_node(DRIVER, "--params-file", str(config("tdcr_driver", "driver.yaml")),
                           "-p", f"port:={fake.port}")
-    ctrl = start_module(CTRL, "--params-file", str(CONFIG / "tension_controller.yaml"))
-    probe = Rig(ros_context, "driver_loop_probe", "/tdcr")
+    ctrl = start_node(CTRL, "--params-file", str(config("tdcr_driver", "tension_controller.yaml")))
     try:
-        assert probe.spin(2 * TIMEOUT_S, until=lambda: probe.mode() == RUNNING), \
-            f"controller not running through the driver (mode {probe.mode()})"
-        yield probe, fake
+        with running(ros_context, "driver_loop_probe", (ctrl, driver), 2 * TIMEOUT_S) as probe:
+            yield probe, fake
     finally:
-        probe.close()
-        for proc in (ctrl, driver):
-            out = stop(proc)
-            if proc.returncode not in (0, -15, 143):
-                print(out, file=sys.stderr)
         fake.stop()
+
+
+def _mean_duties(fake, t0: float, t1: float) -> tuple[float, float]:
+    """The time-weighted mean of the duties the fake motors applied in [t0, t1] (counts)."""
+    changes = [c for c in fake.history_since(0.0) if c.time_s <= t1]
+    before = [c for c in changes if c.time_s <= t0]
+    steps = ([before[-1]] if before else []) + [c for c in changes if c.time_s > t0]
+    sums = [0.0, 0.0]
+    for k, c in enumerate(steps):
+        start = max(c.time_s, t0)
+        end = steps[k + 1].time_s if k + 1 < len(steps) else t1
+        sums[0] += c.duty_1 * (end - start)
+        sums[1] += c.duty_2 * (end - start)
+    return sums[0] / (t1 - t0), sums[1] / (t1 - t0)
 
 
 def test_wiring_check_passes_and_the_pretension_is_held_at_the_motors(loop):
     probe, fake = loop
+    t0 = time.monotonic()
     probe.spin(1.0)
     t1, t2 = fake.plant.tensions_n()
     assert abs(t1 - 1.0) < 0.3 and abs(t2 - 1.0) < 0.3, (t1, t2)
-    d1, d2 = fake.applied_duties
-    assert d1 > 0 and d2 > 0  # holding a tension needs a pulling duty on this plant
+    # holding a tension needs a pulling duty on this plant: on average over the second (the
+    # PI's duty moves with the 0.05 N sensor noise around the holding duty, so one instant
+    # may dip below zero)
+    d1, d2 = _mean_duties(fake, t0, time.monotonic())
+    assert d1 > 0 and d2 > 0, (d1, d2)
 
 
 #: The fake's plant is the rig plant the gains are tuned on (the simulator's), but the loop

@@ -13,11 +13,12 @@ import sys
 import time
 
 import pytest
-from driver_helpers import TIMEOUT_S, RosClient, diag_value, start_driver, stop_driver, wait_until
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
+from support.driver import TIMEOUT_S, RosClient, diag_value, start_driver, wait_until
+from support.processes import stop
 
 from tdcr_driver import protocol as p
 from tdcr_driver.fakes.arduino import FakeArduino
@@ -81,7 +82,7 @@ class Rig:
 
     def close(self):
         self.client.close()
-        out = stop_driver(self.proc)
+        out = stop(self.proc)
         self.fake.stop()
         if self.pmx:
             self.pmx.stop()

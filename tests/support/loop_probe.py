@@ -5,6 +5,7 @@ into +-0.1 N, overshoot, steady-state standard deviation)."""
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 
@@ -16,6 +17,8 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
+
+from support.processes import stop_all
 
 TIMEOUT_S = 20.0
 RUNNING = 2.0
@@ -109,9 +112,12 @@ def assess(t, y, before, target):
     mean = np.convolve(y, np.ones(w) / w, mode="valid")
     tm = t[w - 1:]
     outside = np.nonzero(np.abs(mean - target) > 0.1)[0]
-    settle = tm[outside[-1] + 1] if outside.size else tm[0]
-    if outside.size and outside[-1] + 1 >= tm.size:
+    if not outside.size:
+        settle = tm[0]
+    elif outside[-1] + 1 >= tm.size:  # still outside at the end: never settled
         settle = math.inf
+    else:
+        settle = tm[outside[-1] + 1]
     short = np.convolve(y, np.ones(max(1, round(0.1 / dt))) / max(1, round(0.1 / dt)),
                         mode="valid")
     step = abs(target - before)
@@ -119,3 +125,19 @@ def assess(t, y, before, target):
             / step * 100 if step > 0 else 0.0)
     steady = y[t > max(settle, 0) + 0.0] if math.isfinite(settle) else y
     return settle, over, float(np.std(steady))
+
+
+@contextlib.contextmanager
+def running(ros_context, name: str, processes, timeout_s: float = TIMEOUT_S):
+    """A :class:`Rig` probe ``name`` once the controller of ``processes`` (already started) is
+    RUNNING; on exit the probe is closed and the processes stopped
+    (:func:`support.processes.stop_all`)."""
+    probe = Rig(ros_context, name, "/tdcr")
+    try:
+        assert probe.spin(timeout_s, until=lambda: probe.mode() == RUNNING), \
+            f"controller not running (mode {probe.mode()})"
+        yield probe
+    finally:
+        probe.close()
+        stop_all(*processes)
+

@@ -13,10 +13,10 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
-from node_process import BIN, ROOT, start_process, stop_process
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+from support.processes import ROOT, config, start, stop_all
 
 from tdcr_model.critical import critical_tension
 from tdcr_model.design import preset
@@ -26,17 +26,15 @@ from tdcr_model.stiffness import tip_stiffness_at
 from tdcr_msgs_py.msg import RobotDesign, StabilityMargin
 from tdcr_msgs_py.srv import ForwardStatics, InverseStatics, Stability, TipStiffness
 
-CONFIG = ROOT / "src" / "tdcr_model" / "config" / "model.yaml"
+CONFIG = config("tdcr_model", "model.yaml")
 TIMEOUT_S = 20.0
 
 
 @pytest.fixture(scope="module")
 def model_process():
-    proc = start_process(str(BIN / "model_node"), "--ros-args", "--params-file", str(CONFIG))
+    proc = start("model_node", "--ros-args", "--params-file", str(CONFIG))
     yield proc
-    out = stop_process(proc)
-    if proc.returncode not in (0, -15, 143):
-        print(out, file=sys.stderr)
+    stop_all(proc)
 
 
 @pytest.fixture(scope="module")
