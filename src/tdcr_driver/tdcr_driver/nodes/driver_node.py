@@ -37,7 +37,8 @@ import threading
 import time
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -45,19 +46,22 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
+from tdcr_model.nodes.diagnostics import DIAGNOSTICS_TOPIC, diagnostics
+from tdcr_model.nodes.runner import spin
+from tdcr_model.ros_convert import TENDON_NAMES, joint_state_from_tensions
+
 from .. import protocol as p
 from ..amplifier import AdcAmplifier, ChannelCalibration, PmxAmplifier, PmxError
 from ..device_clock import DeviceClock
 from ..links import Backoff, Link, LinkError
 
-TENDON_NAMES = ("tendon_1", "tendon_2")
 HELLO_REQUEST_PERIOD_S = 0.25   # protocol.md: HELLO_REQUEST every 250 ms until HELLO
 OVER_LIMIT_CLEAR_FRACTION = 0.9  # an over-limit release clears below 90 % of the limit
 RATE_WINDOW_S = 1.0
@@ -124,7 +128,7 @@ class DriverNode(LifecycleNode):
         self._lifecycle_group = MutuallyExclusiveCallbackGroup()  # autostart may wait for HELLO
         self._pub_tensions = self.create_lifecycle_publisher(
             JointState, "tendon_tensions", qos_profile_sensor_data)
-        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics",
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC,
                                                QoSProfile(depth=10))
         self.create_subscription(Float64MultiArray, "motor_commands", self._on_command,
                                  QoSProfile(depth=10), callback_group=self._io_group)
@@ -491,11 +495,13 @@ class DriverNode(LifecycleNode):
         if over:
             self._send_cycle_command(now)    # release now, not at the next cycle
         if active:
-            msg = JointState()
-            msg.header.stamp.sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
-            msg.header.stamp.nanosec = nsec
-            msg.name = list(TENDON_NAMES)
-            msg.effort = [float(t) for t in tensions]
+            sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
+            try:
+                msg = joint_state_from_tensions(*tensions, Time(sec=sec, nanosec=nsec))
+            except ValueError as exc:  # never a NaN reading on the topic
+                self.get_logger().error(f"reading not published: {exc}",
+                                        throttle_duration_sec=1.0)
+                return
             self._pub_tensions.publish(msg)
 
     def _send_cycle_command(self, now: float) -> None:
@@ -657,12 +663,8 @@ class DriverNode(LifecycleNode):
                 level, message = DiagnosticStatus.WARN, "stale force reading: released"
             else:
                 level, message = DiagnosticStatus.OK, "ok"
-        status = DiagnosticStatus(level=level, name=f"{self.get_fully_qualified_name()}: rig",
-                                  message=message, hardware_id=str(values["port"]))
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self._pub_diag.publish(arr)
+        self._pub_diag.publish(diagnostics(self, "rig", str(values["port"]), level, message,
+                                           values))
 
 
 def _calibration(offsets, gains, prefix) -> list[ChannelCalibration]:
@@ -676,23 +678,9 @@ def _calibration(offsets, gains, prefix) -> list[ChannelCalibration]:
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = DriverNode()
-    executor = MultiThreadedExecutor(num_threads=2)
-    executor.add_node(node)
-    try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        # SIGTERM can shut the context down while the executor builds its wait set, which
-        # then raises RCLError instead of ExternalShutdownException: a shutdown all the same.
-        if rclpy.ok():
-            raise
-    finally:
-        node.shutdown_hardware()
-        executor.shutdown()
-        node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    # two threads: the link's reader and the command cycle never wait for each other's
+    # callbacks; the motors are released and the link closed when it stops
+    spin(node, on_stop=node.shutdown_hardware, executor=MultiThreadedExecutor(num_threads=2))
 
 
 if __name__ == "__main__":  # pragma: no cover

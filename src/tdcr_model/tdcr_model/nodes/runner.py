@@ -11,11 +11,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 __all__ = ["spin", "spin_node"]
 
 
-def spin(node, on_stop: Callable[[], None] | None = None) -> None:
-    """Spin ``node`` single-threaded (rclpy's multi-threaded executor costs ~0.4 ms per
-    service call here) until Ctrl-C or SIGTERM, then ``on_stop()`` (e.g. close a bag), destroy
-    the node and shut rclpy down."""
-    executor = SingleThreadedExecutor()
+def spin(node, on_stop: Callable[[], None] | None = None, executor=None) -> None:
+    """Spin ``node`` until Ctrl-C or SIGTERM, then ``on_stop()`` (e.g. close a bag, release
+    the hardware), destroy the node and shut rclpy down. ``executor`` defaults to a
+    single-threaded one (rclpy's multi-threaded executor costs ~0.4 ms per service call
+    here)."""
+    executor = executor or SingleThreadedExecutor()
     executor.add_node(node)
     try:
         executor.spin()
