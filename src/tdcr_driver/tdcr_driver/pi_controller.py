@@ -158,15 +158,20 @@ class PIGains:
 
 @dataclass(frozen=True)
 class PIState:
-    """What one update did (for the ``~/state`` record): all in N or duty."""
+    """What one update did (for the ``~/state`` record)."""
 
     setpoint_n: float = 0.0
     measured_n: float = 0.0
     error_n: float = 0.0
+    """setpoint - measured (N)."""
     integrator: float = 0.0
+    """The integral term (duty)."""
     feed_forward: float = 0.0
+    """The feed-forward term (duty)."""
     command: float = 0.0
+    """The duty sent, after saturation and rate limit."""
     saturated: bool = False
+    """The command was limited (the integrator did not grow: anti-windup)."""
 
 
 class TensionPI:

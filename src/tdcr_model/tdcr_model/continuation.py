@@ -92,16 +92,24 @@ class ContinuationOptions:
     """Step control and limits. Steps are arclengths in scaled variables."""
 
     h_initial: float = 0.05
+    """First step."""
     h_min: float = 1e-6
+    """Smallest step: a branch ends when a failed step would go below it."""
     h_max: float = 0.25
+    """Largest step."""
     grow: float = 1.5
+    """Step growth after an easy correction (a failed one halves the step)."""
     max_points: int = 2000
+    """Points per branch at most."""
     max_corrector_iterations: int = 10
+    """Newton iterations of one correction at most."""
     easy_iterations: int = 3
-    #: relative tolerance for locating special points, in units of lam_scale
+    """A correction that took at most this many iterations was easy."""
     locate_tol: float = 1e-9
-    #: a BP candidate is accepted when sigma_min / sigma_max of the bordered Jacobian is below
+    """Relative tolerance for locating special points, in units of lam_scale."""
     bp_tol: float = 1e-7
+    """A BP candidate is accepted when sigma_min / sigma_max of the bordered Jacobian is below
+    this."""
     detect_lp: bool = True
     detect_bp: bool = True
     evaluate_stability: bool = True

@@ -164,42 +164,45 @@ class ExperimentPlan:
         return (f * math.cos(self.direction_rad), f * math.sin(self.direction_rad))
 
 
-@dataclass(frozen=True)
-class Configure:
-    """Command theta_d at the total tension (MODE_TOTAL_TENSION) and wait until it settled."""
+@dataclass(frozen=True, kw_only=True)
+class _Step:
+    """What every step knows: the total tension of its configuration (N) and its repetition
+    (from 1)."""
 
-    theta_d: float
     total_tension_n: float
     trial: int
 
 
-@dataclass(frozen=True)
-class Unload:
+@dataclass(frozen=True, kw_only=True)
+class Configure(_Step):
+    """Command theta_d (rad) at the total tension (MODE_TOTAL_TENSION) and wait until it
+    settled."""
+
+    theta_d: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class Unload(_Step):
     """Publish a zero tip force. ``reference``: the unloaded start of a trial (held like a
     load); otherwise the weight is taken off before the configuration changes."""
 
     reference: bool
-    total_tension_n: float
-    trial: int
 
 
-@dataclass(frozen=True)
-class Load:
+@dataclass(frozen=True, kw_only=True)
+class Load(_Step):
     """Hang ``mass_g`` (publish its tip force ``force_n``) and hold it."""
 
     mass_g: float
     force_n: tuple[float, float]
-    total_tension_n: float
-    trial: int
 
 
-@dataclass(frozen=True)
-class Straight:
-    """Return to the straight robot (theta_d = 0 at ``total_tension_n``) between repetitions."""
+@dataclass(frozen=True, kw_only=True)
+class Straight(_Step):
+    """Return to the straight robot (theta_d = 0 at ``total_tension_n``) between repetitions,
+    for ``hold_s``."""
 
-    total_tension_n: float
     hold_s: float
-    trial: int
 
 
 Step = Configure | Unload | Load | Straight
@@ -211,12 +214,14 @@ def experiment_steps(plan: ExperimentPlan) -> Iterator[Step]:
     weights = sorted(plan.weights_g)
     for total in plan.totals_n:
         for trial in range(1, plan.trials + 1):
-            yield Configure(plan.theta_d, total, trial)
-            yield Unload(True, total, trial)
+            yield Configure(theta_d=plan.theta_d, total_tension_n=total, trial=trial)
+            yield Unload(reference=True, total_tension_n=total, trial=trial)
             for w in weights:
-                yield Load(float(w), plan.force_n(w), total, trial)
-            yield Unload(False, total, trial)
-            yield Straight(plan.straight_total_n, plan.straight_hold_s, trial)
+                yield Load(mass_g=float(w), force_n=plan.force_n(w), total_tension_n=total,
+                           trial=trial)
+            yield Unload(reference=False, total_tension_n=total, trial=trial)
+            yield Straight(total_tension_n=plan.straight_total_n, hold_s=plan.straight_hold_s,
+                           trial=trial)
 
 
 def tracking_settled(times_s, measured_n, target_n, now_s: float, window_s: float,
