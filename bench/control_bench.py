@@ -59,6 +59,12 @@ from sensor_msgs.msg import JointState
 ns, rate, seconds = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
 rclpy.init()
 node = rclpy.create_node("bench_" + ns.strip("/"))
+def spin_for_seconds():
+    ex = SingleThreadedExecutor(); ex.add_node(node)
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.1)
+    node.destroy_node(); rclpy.shutdown()
 """
 
 #: a loop that sleeps to absolute deadlines and publishes each period
@@ -78,11 +84,7 @@ node.destroy_node(); rclpy.shutdown()
 BARE_TIMER = textwrap.dedent(_PRELUDE + """
 pub = node.create_publisher(Float64MultiArray, ns + "/motor_commands", QoSProfile(depth=10))
 node.create_timer(1.0 / rate, lambda: pub.publish(Float64MultiArray(data=[0.0, 0.0])))
-ex = SingleThreadedExecutor(); ex.add_node(node)
-end = time.monotonic() + seconds
-while time.monotonic() < end:
-    ex.spin_once(timeout_sec=0.1)
-node.destroy_node(); rclpy.shutdown()
+spin_for_seconds()
 """)
 
 #: tendon_tensions from a first-order plant driven by motor_commands, stamped with the send time
@@ -106,11 +108,7 @@ def tick():
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nsec
     pub.publish(msg)
 node.create_timer(1.0 / rate, tick)
-ex = SingleThreadedExecutor(); ex.add_node(node)
-end = time.monotonic() + seconds
-while time.monotonic() < end:
-    ex.spin_once(timeout_sec=0.1)
-node.destroy_node(); rclpy.shutdown()
+spin_for_seconds()
 """)
 
 #: republishes each reading as a command at once (the DDS floor of the latency)
@@ -119,11 +117,7 @@ pub = node.create_publisher(Float64MultiArray, ns + "/motor_commands", QoSProfil
 node.create_subscription(JointState, ns + "/tendon_tensions",
                          lambda m: pub.publish(Float64MultiArray(data=[0.0, 0.0])),
                          qos_profile_sensor_data)
-ex = SingleThreadedExecutor(); ex.add_node(node)
-end = time.monotonic() + seconds
-while time.monotonic() < end:
-    ex.spin_once(timeout_sec=0.1)
-node.destroy_node(); rclpy.shutdown()
+spin_for_seconds()
 """)
 
 
