@@ -41,8 +41,6 @@ import threading
 import time
 from pathlib import Path
 
-from ros_isolation import isolate_ros
-
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 CONFIG = ROOT / "src" / "tdcr_driver" / "config" / "tension_controller.yaml"
@@ -319,7 +317,9 @@ def run_latency(obs: Observer, seconds: float, rate: float = 20.0) -> dict:
 
 
 def run(seconds: float, latency_seconds: float) -> dict:
-    isolate_ros()
+    from tdcr_model.graph import isolate
+
+    isolate(prefix="tdcr-bench-")
     obs = Observer()
     try:
         result = {"seconds": seconds, "latency_seconds": latency_seconds,

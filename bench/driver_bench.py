@@ -31,8 +31,6 @@ import threading
 import time
 from pathlib import Path
 
-from ros_isolation import isolate_ros
-
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 CONFIG = ROOT / "src" / "tdcr_driver" / "config" / "driver.yaml"
@@ -123,7 +121,9 @@ def _make_id_fake():
 
 
 def run(seconds: float, rate_hz: float, bare_seconds: float) -> dict:
-    isolate_ros()
+    from tdcr_model.graph import isolate
+
+    isolate(prefix="tdcr-bench-")
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import qos_profile_sensor_data

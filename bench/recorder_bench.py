@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import random
 import signal
 import subprocess
 import sys
@@ -31,8 +29,9 @@ def main(argv=None) -> int:
     ap.add_argument("--seconds", type=float, default=600.0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
-    os.environ.setdefault("ROS_DOMAIN_ID", str(random.randint(100, 199)))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    from tdcr_model.graph import isolate
+
+    isolate(prefix="tdcr-bench-")
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, qos_profile_sensor_data

@@ -22,8 +22,11 @@ Parameters given in a spec (``parameters``) come after the files and win over th
 from __future__ import annotations
 
 import math
+import os
+import random
 import sys
-from collections.abc import Mapping, Sequence
+import tempfile
+from collections.abc import Mapping, MutableMapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -34,6 +37,7 @@ __all__ = [
     "NodeSpec",
     "command_line",
     "config_path",
+    "isolate",
     "launch_node",
     "rig_graph",
     "rig_launch",
@@ -139,6 +143,28 @@ def rig_graph(hardware: str = "simulator", record: bool = True,
             spec = replace(spec, config_files=(*spec.config_files, limit_file))
         graph.append(spec.with_parameter_map(parameters.get(spec.role, {})))
     return graph
+
+
+# ---------------------------------------------------------------------------- isolation
+#: The ROS 2 domains an isolated graph (a test run, a benchmark) picks from: away from the
+#: default domain 0 a lab's graphs use.
+ISOLATED_DOMAINS = range(100, 200)
+
+
+def isolate(environ: MutableMapping[str, str] | None = None, prefix: str = "tdcr-",
+            ) -> MutableMapping[str, str]:
+    """Make ``environ`` (default: this process's ``os.environ``) a ROS 2 graph of its own,
+    before rclpy is imported: a random domain of :data:`ISOLATED_DOMAINS`, discovery on this
+    host only, ROS logs (and ``ROS_HOME``) in a new temporary folder. Values already set (by
+    ``./test.sh``, or the user) are kept. Returns ``environ``."""
+    environ = os.environ if environ is None else environ
+    environ.setdefault("ROS_DOMAIN_ID", str(random.choice(ISOLATED_DOMAINS)))
+    environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if "ROS_LOG_DIR" not in environ:
+        folder = tempfile.mkdtemp(prefix=prefix)
+        environ["ROS_LOG_DIR"] = os.path.join(folder, "log")
+        environ.setdefault("ROS_HOME", os.path.join(folder, "home"))
+    return environ
 
 
 # ---------------------------------------------------------------------------- config files
