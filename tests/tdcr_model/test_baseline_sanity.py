@@ -14,6 +14,16 @@ import math
 import numpy as np
 import pytest
 from support import references
+from support.tolerances import (
+    ABSOLUTE_ONLY,
+    BASELINE_RESIDUAL_ABS,
+    CANTILEVER_AGREEMENT,
+    DETERMINANT_RTOL,
+    ROUND_OFF_ABS,
+    ROUND_OFF_REL,
+    STIFFNESS_RTOL,
+    TWO_SOLVES_ABS,
+)
 
 from tdcr_model.design import preset
 from tdcr_model.stability import stability
@@ -28,7 +38,6 @@ I_M4 = 5.27e-13  # Table I (5.27e-1 mm^4)
 ONE_DISK = {"length": 0.2, "n_disks": 1, "r_d": 0.0136, "E": E_PA, "I": I_M4, "mu": 0.0}
 TWO_DISKS = {"length": 0.4, "n_disks": 2, "r_d": 0.013, "E": E_PA, "I": I_M4, "mu": 0.19}
 
-CANTILEVER_AGREEMENT = 1e-7  # m and rad
 
 
 @pytest.mark.parametrize("design", [ONE_DISK, TWO_DISKS, {**TWO_DISKS, "n_disks": 4}])
@@ -37,10 +46,10 @@ def test_equal_tensions_keep_the_backbone_straight(design: dict, tension: float)
     result = baseline.baseline_forward(**design, t1=tension, t2=tension)
     assert result.converged, result.message
     expected = np.tile([0.0, 0.0, -2.0 * tension], design["n_disks"])
-    np.testing.assert_allclose(result.x, expected, rtol=0.0, atol=1e-9)
-    assert result.tip_x == pytest.approx(0.0, abs=1e-12)
-    assert result.tip_y == pytest.approx(design["length"], abs=1e-12)
-    assert result.tip_theta == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(result.x, expected, rtol=ABSOLUTE_ONLY, atol=BASELINE_RESIDUAL_ABS)
+    assert result.tip_x == pytest.approx(0.0, abs=ROUND_OFF_ABS)
+    assert result.tip_y == pytest.approx(design["length"], abs=ROUND_OFF_ABS)
+    assert result.tip_theta == pytest.approx(0.0, abs=ROUND_OFF_ABS)
 
 
 def test_straight_solution_has_zero_residual() -> None:
@@ -49,7 +58,7 @@ def test_straight_solution_has_zero_residual() -> None:
     x = np.tile([0.0, 0.0, -14.0], 3)
     residual, theta_tip = baseline.forward_residual(x, design, (7.0, 7.0), np.zeros(2),
                                                     np.ones(2))
-    np.testing.assert_allclose(residual, 0.0, atol=1e-12)
+    np.testing.assert_allclose(residual, 0.0, atol=ROUND_OFF_ABS)
     assert theta_tip == 0.0
 
 
@@ -60,8 +69,8 @@ def test_single_tendon_tip_curvature_of_straight_state() -> None:
     residual, _ = baseline.forward_residual(np.array([0.0, 0.0, -10.0]), design, (10.0, 0.0),
                                             np.zeros(2), np.ones(2))
     ei = E_PA * I_M4
-    assert residual[0] == pytest.approx(0.0136 * 10.0 / ei, rel=1e-12)
-    np.testing.assert_allclose(residual[1:], 0.0, atol=1e-12)
+    assert residual[0] == pytest.approx(0.0136 * 10.0 / ei, rel=ROUND_OFF_REL)
+    np.testing.assert_allclose(residual[1:], 0.0, atol=ROUND_OFF_ABS)
 
 
 @pytest.mark.parametrize(("design", "mirrored_friction_sign"), [
@@ -77,9 +86,9 @@ def test_mirror_symmetry(design: dict, mirrored_friction_sign: float) -> None:
                                       friction_sign=mirrored_friction_sign)
     assert left.converged and right.converged
     assert left.tip_theta < 0.0 < right.tip_theta
-    assert right.tip_x == pytest.approx(-left.tip_x, abs=1e-9)
-    assert right.tip_y == pytest.approx(left.tip_y, abs=1e-9)
-    assert right.tip_theta == pytest.approx(-left.tip_theta, abs=1e-9)
+    assert right.tip_x == pytest.approx(-left.tip_x, abs=BASELINE_RESIDUAL_ABS)
+    assert right.tip_y == pytest.approx(left.tip_y, abs=BASELINE_RESIDUAL_ABS)
+    assert right.tip_theta == pytest.approx(-left.tip_theta, abs=BASELINE_RESIDUAL_ABS)
 
 
 def test_pure_tip_force_matches_closed_form_elastica() -> None:
@@ -117,7 +126,7 @@ def test_first_subsegment_depends_only_on_the_first_chord(mu: float) -> None:
     one = baseline.baseline_forward(**{**TWO_DISKS, "length": 0.2, "n_disks": 1}, t1=10.0,
                                     t2=0.0)
     assert two.converged and one.converged
-    np.testing.assert_allclose(two.x[:3], one.x, rtol=0.0, atol=1e-8)
+    np.testing.assert_allclose(two.x[:3], one.x, rtol=ABSOLUTE_ONLY, atol=TWO_SOLVES_ABS)
 
 
 def test_warm_start_reproduces_cold_start() -> None:
@@ -125,7 +134,7 @@ def test_warm_start_reproduces_cold_start() -> None:
     neighbour = baseline.baseline_forward(**TWO_DISKS, t1=9.5, t2=0.0)
     warm = baseline.baseline_forward(**TWO_DISKS, t1=10.0, t2=0.0, x0=neighbour.x)
     assert cold.converged and warm.converged
-    np.testing.assert_allclose(warm.x, cold.x, rtol=0.0, atol=1e-8)
+    np.testing.assert_allclose(warm.x, cold.x, rtol=ABSOLUTE_ONLY, atol=TWO_SOLVES_ABS)
 
 
 def test_inverse_reaches_target_and_agrees_with_forward() -> None:
@@ -133,11 +142,11 @@ def test_inverse_reaches_target_and_agrees_with_forward() -> None:
     theta_d, total = -math.pi / 4.0, 13.0
     inverse = baseline.baseline_inverse(**design, theta_d=theta_d, total_tension=total)
     assert inverse.converged, inverse.message
-    assert inverse.tip_theta == pytest.approx(theta_d, abs=1e-9)
-    assert inverse.t1 + inverse.t2 == pytest.approx(total, abs=1e-9)
+    assert inverse.tip_theta == pytest.approx(theta_d, abs=BASELINE_RESIDUAL_ABS)
+    assert inverse.t1 + inverse.t2 == pytest.approx(total, abs=BASELINE_RESIDUAL_ABS)
     forward = baseline.baseline_forward(**design, t1=inverse.t1, t2=inverse.t2, x0=inverse.x)
     assert forward.converged
-    assert forward.tip_theta == pytest.approx(theta_d, abs=1e-9)
+    assert forward.tip_theta == pytest.approx(theta_d, abs=BASELINE_RESIDUAL_ABS)
 
 
 def test_invalid_arguments_are_rejected_by_name() -> None:
@@ -150,10 +159,6 @@ def test_invalid_arguments_are_rejected_by_name() -> None:
 
 
 # --------------------------------------------------------------------------- vs the fast model
-DETERMINANT_RTOL = 1e-4
-STIFFNESS_RTOL = 1e-4
-
-
 def test_finite_difference_stability_matches_fast_criterion() -> None:
     """Sec. II.B, eqs. (9)-(11), by central differences and RK45 (baseline) against the exact
     variational criterion (fast): 2-disk prototype, mu = 0.19, T1 = 10 N, T2 = 0 (stable)."""
@@ -165,7 +170,7 @@ def test_finite_difference_stability_matches_fast_criterion() -> None:
                                       friction_sign=1.0)
     assert ref.stable and fast.stable
     assert ref.determinant.shape == (2 * baseline.STABILITY_NODES_PER_SEGMENT,)
-    np.testing.assert_allclose(ref.s, fast.s, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(ref.s, fast.s, rtol=ABSOLUTE_ONLY, atol=ROUND_OFF_ABS)
     np.testing.assert_allclose(fast.determinant, ref.determinant, rtol=DETERMINANT_RTOL)
 
 

@@ -11,6 +11,13 @@ import sys
 from pathlib import Path
 
 import pytest
+from support.tolerances import (
+    CONVERGED_RESIDUAL_MAX,
+    NEWTON_ABS,
+    PAPER_DIGITS_REL,
+    PAPER_FIGURE_REL,
+    PAPER_TIP_FORCE_T_BP_REL,
+)
 
 _SCRIPT = Path(sys.executable).with_name("tdcr-model")
 CMD = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "tdcr_model.cli"]
@@ -35,7 +42,7 @@ def test_forward_json():
     assert d["converged"] is True and d["stable"] is True
     assert set(d["tip"]) == {"x", "y", "theta"}
     assert d["tip"]["theta"] < 0 < d["tip"]["x"]
-    assert d["residual"] < 1e-8 and d["iterations"] >= 1
+    assert d["residual"] < CONVERGED_RESIDUAL_MAX and d["iterations"] >= 1
 
 
 def test_forward_with_tip_force_and_overrides():
@@ -48,23 +55,23 @@ def test_inverse_json():
     d = run_json("inverse", "--design", "paper-2disk", "--friction", "0",
                  "--theta", str(-math.pi / 4), "--total-tension", "13")
     assert d["converged"] and d["feasible"]
-    assert d["t1"] + d["t2"] == pytest.approx(13.0, abs=1e-9)
-    assert d["tip"]["theta"] == pytest.approx(-math.pi / 4, abs=1e-9)
+    assert d["t1"] + d["t2"] == pytest.approx(13.0, abs=NEWTON_ABS)
+    assert d["tip"]["theta"] == pytest.approx(-math.pi / 4, abs=NEWTON_ABS)
 
 
 def test_critical_force_json():
     d = run_json("critical-force", "--design", "paper-1disk")
-    assert d["analytic"] == pytest.approx(22.04, rel=1e-3)
-    assert d["numeric"] == pytest.approx(22.04, rel=1e-3)
+    assert d["analytic"] == pytest.approx(22.04, rel=PAPER_DIGITS_REL)
+    assert d["numeric"] == pytest.approx(22.04, rel=PAPER_DIGITS_REL)
     d = run_json("critical-force", "--design", "paper-1disk", "--tip-force", "2")
-    assert d["numeric"] == pytest.approx(15.43, rel=0.01)
+    assert d["numeric"] == pytest.approx(15.43, rel=PAPER_TIP_FORCE_T_BP_REL)
 
 
 def test_stiffness_json_both_ways():
     d = run_json("stiffness", "--design", "paper-2disk", "--friction", "0",
                  "--theta", str(-math.pi / 4), "--total-tension", "13")
     assert d["ok"] and d["mode"] == "fixed-tensions"
-    assert d["kyy"] == pytest.approx(9.41, rel=0.05)
+    assert d["kyy"] == pytest.approx(9.41, rel=PAPER_FIGURE_REL)
     assert len(d["compliance"]) == 2 and len(d["compliance"][0]) == 2
     h = run_json("stiffness", "--design", "paper-2disk", "--t1", "5", "--t2", "5",
                  "--mode", "held-angle")

@@ -8,6 +8,13 @@ import json
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    NEWTON_ABS,
+    PAPER_DIGITS_REL,
+    PAPER_LIMIT_POINT_REL,
+    SHAPE_ZERO_ABS,
+    T_BP_DECIMALS_ABS_N,
+)
 
 from tdcr_model.cli import main as cli_main
 from tdcr_model.diagram import build_diagram
@@ -40,7 +47,7 @@ def fig10(two_disk_frictionless):
 
 def test_fig3_one_disk_single_tendon(fig3):
     lps = [sp for sp in fig3.special_points if sp.kind == "LP"]
-    assert len(lps) == 1 and lps[0].parameter == pytest.approx(29.3, rel=0.03)
+    assert len(lps) == 1 and lps[0].parameter == pytest.approx(29.3, rel=PAPER_LIMIT_POINT_REL)
     # Branch 1 (from the straight rod) has no special point: disconnected from Branch 2
     assert not fig3.branches[0].special_points
     assert fig3.branches[lps[0].branch].origin.startswith("discovery")
@@ -53,22 +60,22 @@ def test_fig3_one_disk_single_tendon(fig3):
 def test_fig11_two_disks_both_tendons(fig11, two_disk_frictionless):
     d = two_disk_frictionless
     bp = next(sp for sp in fig11.special_points if sp.kind == "BP")
-    assert bp.parameter == pytest.approx(22.04, rel=1e-3) and bp.multiplicity == 2
+    assert bp.parameter == pytest.approx(22.04, rel=PAPER_DIGITS_REL) and bp.multiplicity == 2
     cfgs = fig11.configurations_at(25.0)
     assert len(cfgs) == 9
     assert sum(1 for c in cfgs if c.stable) == 4
     kinds = {"straight": 0, "S": 0, "C": 0, "one straight": 0}
     for c in cfgs:
         u = _segment_curvatures(d, c.state)
-        if max(abs(v) for v in u) < 1e-9:
+        if max(abs(v) for v in u) < NEWTON_ABS:
             kinds["straight"] += 1
             assert not c.stable
-        elif min(abs(v) for v in u) < 1e-9:
+        elif min(abs(v) for v in u) < NEWTON_ABS:
             kinds["one straight"] += 1
             assert not c.stable  # one subsegment left unbuckled
         elif u[0] * u[1] < 0:
             kinds["S"] += 1
-            assert c.stable and abs(c.theta_tip) < 1e-8
+            assert c.stable and abs(c.theta_tip) < SHAPE_ZERO_ABS
         else:
             kinds["C"] += 1
             assert c.stable
@@ -109,7 +116,7 @@ def test_fig12_friction_raises_the_limit_point_not_the_branch_point(two_disk):
         top.append(max(sp.parameter for sp in dg.special_points if sp.kind == "LP"))
         both = build_diagram(d, "tension-both", (0.0, 26.0))
         bp = next(sp for sp in both.special_points if sp.kind == "BP")
-        assert bp.parameter == pytest.approx(22.043, abs=1e-3)
+        assert bp.parameter == pytest.approx(22.043, abs=T_BP_DECIMALS_ABS_N)
     assert top[0] < top[1] < top[2]
 
 

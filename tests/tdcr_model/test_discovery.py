@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from support.tolerances import ABSOLUTE_ONLY, NEWTON_ABS, SHAPE_ZERO_ABS, TWO_SOLVES_ABS
 
 from tdcr_model.batch import solve_batch
 from tdcr_model.discovery import DiscoveryResult, discover, paper_guesses
@@ -35,7 +36,7 @@ def _straight_subsegments(config) -> list[bool]:
     out = []
     for i in range(config.design.num_disks):
         seg = theta[i * SAMPLES:(i + 1) * SAMPLES + 1]
-        out.append(bool(np.max(np.abs(seg - seg[0])) < 1e-8))
+        out.append(bool(np.max(np.abs(seg - seg[0])) < SHAPE_ZERO_ABS))
     return out
 
 
@@ -51,7 +52,7 @@ def _assert_well_formed(result: DiscoveryResult) -> None:
     assert all(c.converged for c in result.configurations)
     assert all(c.linearization is not None for c in result.configurations)  # polished
     thetas = [c.tip.theta for c in result.configurations]
-    assert np.all(np.diff(thetas) > -1e-8)  # sorted (ties at rounding level)
+    assert np.all(np.diff(thetas) > -SHAPE_ZERO_ABS)  # sorted (ties at rounding level)
     assert len(result.stable) == result.count
     assert result.n_stable == sum(result.stable)
     _assert_distinct(result)
@@ -88,7 +89,7 @@ def test_both_tendons_fig11_nine_configurations_four_stable(both_tendons):
             kinds["straight"].append((c, stable))
         elif any(straight):
             kinds["one_straight"].append((c, stable))
-        elif abs(c.tip.theta) < 1e-8:
+        elif abs(c.tip.theta) < SHAPE_ZERO_ABS:
             kinds["s_shape"].append((c, stable))
             assert np.max(np.abs(u)) > 1.0  # bent, not straight
             # the curvature keeps its sign along a subsegment and flips between them
@@ -101,13 +102,13 @@ def test_both_tendons_fig11_nine_configurations_four_stable(both_tendons):
     assert [s for _, s in kinds["s_shape"]] == [True, True]
     assert [s for _, s in kinds["c_shape"]] == [True, True]
     (c1, _), (c2, _) = kinds["c_shape"]
-    assert c1.tip.theta == pytest.approx(-c2.tip.theta, abs=1e-8)
+    assert c1.tip.theta == pytest.approx(-c2.tip.theta, abs=TWO_SOLVES_ABS)
     assert abs(c1.tip.theta) > 1.0
     assert len(kinds["one_straight"]) == 4
     assert not any(s for _, s in kinds["one_straight"])
     # the configuration continuous with the straight rod (cold start) is among them
     cold = forward_statics(r.configurations[0].design, 12.5, 12.5)
-    assert min(np.max(np.abs(c.x - cold.x)) for c in r.configurations) < 1e-8
+    assert min(np.max(np.abs(c.x - cold.x)) for c in r.configurations) < TWO_SOLVES_ABS
 
 
 def test_tendon_one_fig10_nine_configurations_four_stable(tendon_one):
@@ -118,7 +119,8 @@ def test_tendon_one_fig10_nine_configurations_four_stable(tendon_one):
     assert all(c.valid for c in r.configurations)
     # Branch 1 (cold start from the straight rod, stable) is among them
     cold = forward_statics(r.configurations[0].design, 35.0, 0.0)
-    match = [k for k, c in enumerate(r.configurations) if np.max(np.abs(c.x - cold.x)) < 1e-8]
+    match = [k for k, c in enumerate(r.configurations)
+             if np.max(np.abs(c.x - cold.x)) < TWO_SOLVES_ABS]
     assert len(match) == 1 and r.stable[match[0]] is True
 
 
@@ -135,7 +137,7 @@ def test_one_disk_fig3_three_configurations_above_the_limit_point(one_disk):
 
 def test_mirror_symmetry_of_the_tip_angles(both_tendons):
     thetas = np.array([c.tip.theta for c in both_tendons.configurations])
-    np.testing.assert_allclose(np.sort(thetas), np.sort(-thetas), atol=1e-8)
+    np.testing.assert_allclose(np.sort(thetas), np.sort(-thetas), atol=TWO_SOLVES_ABS)
 
 
 def test_batch_agrees_with_forward_statics_on_random_guesses(two_disk, one_disk):
@@ -158,7 +160,7 @@ def test_batch_agrees_with_forward_statics_on_random_guesses(two_disk, one_disk)
             ref = forward_statics(design, t1, t2, tip, x0=g)
             assert bool(batch.converged[k]) == ref.converged, (k, ref.message)
             if ref.converged:
-                np.testing.assert_allclose(batch.x[k], ref.x, rtol=0.0, atol=1e-9)
+                np.testing.assert_allclose(batch.x[k], ref.x, rtol=ABSOLUTE_ONLY, atol=NEWTON_ABS)
                 assert batch.residual[k] <= batch.tolerance
                 agreed += 1
     assert agreed >= 6

@@ -13,15 +13,19 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from support import elastica as elastica_reference
+from support.tolerances import (
+    AGREEMENT,
+    IVP_ATOL,
+    IVP_RTOL,
+    LINEAR_BEAM_ABS,
+    LINEAR_BEAM_REL,
+    PUBLISHED_TABLE_ABS,
+    PUBLISHED_TABLE_DEG_ABS,
+    SHOOT_RTOL,
+    SHOOT_XTOL,
+)
 
 cantilever_tip = elastica_reference.cantilever_tip
-
-# Agreement required between the closed form and the shooting, relative to L (rad for theta).
-AGREEMENT = 1e-9
-# Tolerances of the shooting reference; far tighter than AGREEMENT.
-IVP_RTOL = 1e-12
-IVP_ATOL = 1e-14
-SHOOT_XTOL = 1e-15
 
 LOAD_PARAMETERS = (0.1, 1.0, 2.0, 5.0, 10.0)  # P L^2 / EI
 
@@ -60,7 +64,7 @@ def _shooting_tip(force_x: float, length: float, ei: float) -> tuple[float, floa
         -bound,
         0.0,
         xtol=SHOOT_XTOL,
-        rtol=4.0 * np.finfo(float).eps,
+        rtol=SHOOT_RTOL,
     )
     theta, x, y, _u = _integrate(u_0, force_x, length, ei)
     return x, y, theta
@@ -93,16 +97,16 @@ def test_small_load_matches_linear_beam_theory() -> None:
     """For P L^2 / EI -> 0: x_L = P L^3 / (3 EI), theta_L = -P L^2 / (2 EI)."""
     load_parameter = 1e-3
     x_ref, y_ref, theta_ref = cantilever_tip(load_parameter, 1.0, 1.0)
-    assert x_ref == pytest.approx(load_parameter / 3.0, rel=1e-5)
-    assert theta_ref == pytest.approx(-load_parameter / 2.0, rel=1e-5)
-    assert y_ref == pytest.approx(1.0, abs=1e-6)
+    assert x_ref == pytest.approx(load_parameter / 3.0, rel=LINEAR_BEAM_REL)
+    assert theta_ref == pytest.approx(-load_parameter / 2.0, rel=LINEAR_BEAM_REL)
+    assert y_ref == pytest.approx(1.0, abs=LINEAR_BEAM_ABS)
 
 
 def test_published_value_and_mirror_symmetry() -> None:
     """Bisshopp & Drucker (1945) for P L^2 / EI = 1: x/L = 0.30172, y/L = 0.94356."""
     x_ref, y_ref, theta_ref = cantilever_tip(1.0, 1.0, 1.0)
-    assert x_ref == pytest.approx(0.30172, abs=1e-5)
-    assert y_ref == pytest.approx(0.94356, abs=1e-5)
-    assert math.degrees(-theta_ref) == pytest.approx(26.43, abs=1e-2)
+    assert x_ref == pytest.approx(0.30172, abs=PUBLISHED_TABLE_ABS)
+    assert y_ref == pytest.approx(0.94356, abs=PUBLISHED_TABLE_ABS)
+    assert math.degrees(-theta_ref) == pytest.approx(26.43, abs=PUBLISHED_TABLE_DEG_ABS)
     assert cantilever_tip(-1.0, 1.0, 1.0) == pytest.approx((-x_ref, y_ref, -theta_ref))
     assert cantilever_tip(0.0, 0.3, 1.0) == (0.0, 0.3, 0.0)

@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 import yaml
 from support import fake_launch
+from support.tolerances import YAML_ROUND_TRIP_REL
 
 from tdcr_model.graph import (
     NODES,
@@ -166,7 +167,7 @@ def _flatten(d, prefix=""):
 
 def _same(yaml_value, node_value) -> bool:
     if isinstance(node_value, float) and isinstance(yaml_value, (int, float, str)):
-        return math.isclose(float(yaml_value), node_value, rel_tol=1e-15)
+        return math.isclose(float(yaml_value), node_value, rel_tol=YAML_ROUND_TRIP_REL)
     if isinstance(node_value, (list, tuple)) or hasattr(node_value, "tolist"):
         return len(yaml_value) == len(node_value) and all(
             _same(a, b) for a, b in zip(yaml_value, node_value, strict=True))

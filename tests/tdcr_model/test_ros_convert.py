@@ -20,6 +20,18 @@ from geometry_msgs.msg import Quaternion, Vector3
 from nav_msgs.msg import Path as PathMsg
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import Header
+from support.tolerances import (
+    CONVERGED_RESIDUAL_MAX,
+    CURVATURE_ROUND_OFF_ABS,
+    MIDPOINT_RULE_ABS,
+    RESAMPLED_BACKBONE_ABS,
+    ROUND_OFF_ABS,
+    ROUND_OFF_REL,
+    STAMP_RESOLUTION_S,
+    ULP_ABS,
+    ULP_REL,
+    WRAPPED_ANGLE_ABS,
+)
 
 import tdcr_model
 from tdcr_model import ros_convert as rc
@@ -104,27 +116,27 @@ def test_module_does_not_import_rclpy():
 ])
 def test_quaternion_of_known_angles(theta, expected):
     q = rc.quaternion_from_angle(theta)
-    assert (q.x, q.y, q.z, q.w) == pytest.approx(expected, abs=1e-15)
-    assert rc.angle_from_quaternion(q) == pytest.approx(theta, abs=1e-15)
+    assert (q.x, q.y, q.z, q.w) == pytest.approx(expected, abs=ULP_ABS)
+    assert rc.angle_from_quaternion(q) == pytest.approx(theta, abs=ULP_ABS)
 
 
 @pytest.mark.parametrize('theta', [-3.0, -0.6, 0.0, 0.3, 1.2, 2.9])
 def test_quaternion_is_rotation_about_z_with_the_readme_axes(theta):
     R = _rotation(rc.quaternion_from_angle(theta))
-    assert R[:, 0] == pytest.approx([math.cos(theta), math.sin(theta), 0.0], abs=1e-15)  # x_b
-    assert R[:, 1] == pytest.approx([-math.sin(theta), math.cos(theta), 0.0], abs=1e-15)  # y_b
-    assert R[:, 2] == pytest.approx([0.0, 0.0, 1.0], abs=1e-15)
+    assert R[:, 0] == pytest.approx([math.cos(theta), math.sin(theta), 0.0], abs=ULP_ABS)  # x_b
+    assert R[:, 1] == pytest.approx([-math.sin(theta), math.cos(theta), 0.0], abs=ULP_ABS)  # y_b
+    assert R[:, 2] == pytest.approx([0.0, 0.0, 1.0], abs=ULP_ABS)
 
 
 def test_angle_from_quaternion_non_normalised_and_wrapped():
     s, c = math.sin(0.35), math.cos(0.35)
     assert rc.angle_from_quaternion(Quaternion(x=0.0, y=0.0, z=3.0 * s, w=3.0 * c)) == \
-        pytest.approx(0.7, abs=1e-15)
+        pytest.approx(0.7, abs=ULP_ABS)
     assert rc.angle_from_quaternion(Quaternion(x=0.0, y=0.0, z=-0.01 * s, w=-0.01 * c)) == \
-        pytest.approx(0.7, abs=1e-15)  # -q is the same rotation
+        pytest.approx(0.7, abs=ULP_ABS)  # -q is the same rotation
     # 2 pi + 0.5 comes back wrapped to 0.5
     assert rc.angle_from_quaternion(rc.quaternion_from_angle(2 * math.pi + 0.5)) == \
-        pytest.approx(0.5, abs=1e-14)
+        pytest.approx(0.5, abs=WRAPPED_ANGLE_ABS)
 
 
 def test_orientation_invalid_input():
@@ -179,12 +191,12 @@ def test_invalid_design_message_names_the_field(field, value):
 # --------------------------------------------------------------------------- tip force
 def test_tip_force_round_trip():
     tf = rc.tip_force_from_vector(Vector3(x=1.0, y=-2.0, z=5.0))  # z ignored
-    assert tf.magnitude_n == pytest.approx(math.sqrt(5.0), rel=1e-15)
-    assert tf.angle_rad == pytest.approx(math.atan2(-2.0, 1.0), rel=1e-15)
+    assert tf.magnitude_n == pytest.approx(math.sqrt(5.0), rel=ULP_REL)
+    assert tf.angle_rad == pytest.approx(math.atan2(-2.0, 1.0), rel=ULP_REL)
     v = rc.vector_from_tip_force(tf)
-    assert (v.x, v.y, v.z) == pytest.approx((1.0, -2.0, 0.0), abs=1e-15)
+    assert (v.x, v.y, v.z) == pytest.approx((1.0, -2.0, 0.0), abs=ULP_ABS)
     axial = rc.vector_from_tip_force(TipForce.axial(2.0))  # compressive: towards the base
-    assert (axial.x, axial.y, axial.z) == pytest.approx((0.0, -2.0, 0.0), abs=1e-15)
+    assert (axial.x, axial.y, axial.z) == pytest.approx((0.0, -2.0, 0.0), abs=ULP_ABS)
     zero = rc.tip_force_from_vector(Vector3())
     assert zero.magnitude_n == 0.0
     _serializes(v)
@@ -212,36 +224,37 @@ def test_configuration_fields(result, design, header):
     assert tip.theta < 0.0 and tip.x > 0.0  # pulling tendon 1 bends towards +x0
     o = msg.tip.orientation
     assert (o.x, o.y, o.z, o.w) == pytest.approx(
-        (0.0, 0.0, math.sin(tip.theta / 2), math.cos(tip.theta / 2)), abs=1e-15)
+        (0.0, 0.0, math.sin(tip.theta / 2), math.cos(tip.theta / 2)), abs=ULP_ABS)
     # backbone samples: n k + 1 of them, s uniform on [0, L], from the base to the tip
     assert len(msg.arc_length) == len(msg.backbone) == len(msg.theta) == len(msg.curvature)
     assert len(msg.arc_length) == n * k + 1
     assert np.asarray(msg.arc_length) == pytest.approx(np.linspace(0.0, design.length_m,
-                                                                   n * k + 1), abs=1e-15)
+                                                                   n * k + 1), abs=ULP_ABS)
     first, last = msg.backbone[0], msg.backbone[-1]
     assert (first.x, first.y, first.z, msg.theta[0]) == (0.0, 0.0, 0.0, 0.0)
-    assert (last.x, last.y, last.z) == pytest.approx((tip.x, tip.y, 0.0), abs=1e-9)
-    assert msg.theta[-1] == pytest.approx(tip.theta, abs=1e-9)
-    assert msg.curvature[0] == pytest.approx(result.x[0], abs=1e-12)  # u(0^+) = x[0]
+    assert (last.x, last.y, last.z) == pytest.approx((tip.x, tip.y, 0.0),
+                                                     abs=RESAMPLED_BACKBONE_ABS)
+    assert msg.theta[-1] == pytest.approx(tip.theta, abs=RESAMPLED_BACKBONE_ABS)
+    assert msg.curvature[0] == pytest.approx(result.x[0], abs=ROUND_OFF_ABS)  # u(0^+) = x[0]
     # p' = y_b(theta) = [-sin theta, cos theta] (README), to the midpoint rule's accuracy
     # (~1.3e-4 here with h = 1 cm; a wrong sign or axis would be off by ~1e-2 or more)
     p = np.array([[q.x, q.y] for q in msg.backbone])
     mid = 0.5 * (np.asarray(msg.theta[1:]) + np.asarray(msg.theta[:-1]))
     dp = np.diff(p, axis=0) / np.diff(np.asarray(msg.arc_length))[:, None]
-    assert dp == pytest.approx(np.column_stack([-np.sin(mid), np.cos(mid)]), abs=1e-3)
+    assert dp == pytest.approx(np.column_stack([-np.sin(mid), np.cos(mid)]), abs=MIDPOINT_RULE_ABS)
     # per-subsegment arrays: internal force n = x[1:3] per subsegment, tendon tensions
     assert list(msg.internal_force_x) == result.x[1::3].tolist()
     assert list(msg.internal_force_y) == result.x[2::3].tolist()
     assert list(msg.shooting_state) == result.x.tolist()
     assert list(msg.segment_tension_1) == result.segment_tensions[0].tolist()
     assert list(msg.segment_tension_2) == result.segment_tensions[1].tolist()
-    assert msg.segment_tension_1[0] == pytest.approx(T1, abs=1e-12)  # base tension
-    assert msg.segment_tension_2[0] == pytest.approx(T2, abs=1e-12)
+    assert msg.segment_tension_1[0] == pytest.approx(T1, abs=ROUND_OFF_ABS)  # base tension
+    assert msg.segment_tension_2[0] == pytest.approx(T2, abs=ROUND_OFF_ABS)
     # friction (mu = 0.19, pulling): tendon 1's tension drops from base to tip
     assert msg.segment_tension_1[1] < msg.segment_tension_1[0]
     assert (msg.stability_evaluated, msg.stable) == (True, True)
     assert msg.hole_collision is False
-    assert msg.residual == result.residual and 0.0 <= msg.residual < 1e-8
+    assert msg.residual == result.residual and 0.0 <= msg.residual < CONVERGED_RESIDUAL_MAX
     assert msg.iterations == result.iterations
     _assert_finite_message(msg)
     _serializes(msg)
@@ -271,14 +284,14 @@ def test_configuration_round_trip(result, design):
     assert np.array_equal(back.segment_tensions, result.segment_tensions)
     assert back.residual == result.residual and back.iterations == result.iterations
     assert back.samples_per_segment == result.samples_per_segment
-    assert back.min_chord_m == pytest.approx(result.min_chord_m, rel=1e-12)
+    assert back.min_chord_m == pytest.approx(result.min_chord_m, rel=ROUND_OFF_REL)
     assert back.hole_collision == result.hole_collision
     assert np.array_equal(back.internal_forces, result.internal_forces)
     bb, ref = back.backbone, result.backbone
     assert bb.position.shape == ref.position.shape
-    assert np.max(np.abs(bb.position - ref.position)) <= 1e-12
-    assert np.max(np.abs(bb.theta - ref.theta)) <= 1e-12
-    assert np.max(np.abs(bb.curvature - ref.curvature)) <= 1e-9
+    assert np.max(np.abs(bb.position - ref.position)) <= ROUND_OFF_ABS
+    assert np.max(np.abs(bb.theta - ref.theta)) <= ROUND_OFF_ABS
+    assert np.max(np.abs(bb.curvature - ref.curvature)) <= CURVATURE_ROUND_OFF_ABS
     # and the rebuilt result converts to the same message
     again = rc.configuration_to_msg(back, stamp=Time(sec=3), stable=True)
     assert again == msg
@@ -292,7 +305,7 @@ def test_configuration_from_msg_friction_string_and_missing_tensions(result, des
     back = rc.configuration_from_msg(msg, design, 'pulling')
     assert back.friction_sign == result.friction_sign  # T1 >= T2: (+1, +1)
     # recomputed from x: the same tensions the solver reported
-    assert back.segment_tensions == pytest.approx(result.segment_tensions, abs=1e-12)
+    assert back.segment_tensions == pytest.approx(result.segment_tensions, abs=ROUND_OFF_ABS)
     assert back.samples_per_segment == 20
 
 
@@ -361,15 +374,15 @@ def test_path_from_result(result, header):
     assert (o0.x, o0.y, o0.z, o0.w) == (0.0, 0.0, 0.0, 1.0)
     pl, ol = path.poses[-1].pose.position, path.poses[-1].pose.orientation
     tip = result.tip
-    assert (pl.x, pl.y, pl.z) == pytest.approx((tip.x, tip.y, 0.0), abs=1e-9)
+    assert (pl.x, pl.y, pl.z) == pytest.approx((tip.x, tip.y, 0.0), abs=RESAMPLED_BACKBONE_ABS)
     assert (ol.x, ol.y, ol.z, ol.w) == pytest.approx(
-        (0.0, 0.0, math.sin(tip.theta / 2), math.cos(tip.theta / 2)), abs=1e-9)
+        (0.0, 0.0, math.sin(tip.theta / 2), math.cos(tip.theta / 2)), abs=RESAMPLED_BACKBONE_ABS)
     for k in (5, 23, 37):
         pose = path.poses[k].pose
         assert (pose.position.x, pose.position.y) == (bb.position[k, 0], bb.position[k, 1])
         R = _rotation(pose.orientation)
         th = bb.theta[k]
-        assert R[:2, 1] == pytest.approx([-math.sin(th), math.cos(th)], abs=1e-15)
+        assert R[:2, 1] == pytest.approx([-math.sin(th), math.cos(th)], abs=ULP_ABS)
     _serializes(path)
 
 
@@ -379,9 +392,9 @@ def test_tip_pose_stamped(result, header):
     tip = result.tip
     p, o = ps.pose.position, ps.pose.orientation
     assert (p.x, p.y, p.z) == (tip.x, tip.y, 0.0)
-    assert rc.angle_from_quaternion(o) == pytest.approx(tip.theta, abs=1e-15)
+    assert rc.angle_from_quaternion(o) == pytest.approx(tip.theta, abs=ULP_ABS)
     assert (o.z, o.w) == pytest.approx((math.sin(tip.theta / 2), math.cos(tip.theta / 2)),
-                                       abs=1e-15)
+                                       abs=ULP_ABS)
     _serializes(ps)
 
 
@@ -393,10 +406,10 @@ def test_stability_margin_msg(design, header):
     assert isinstance(msg, StabilityMargin)
     assert msg.header == header and msg.header is not header
     assert (msg.tension_1, msg.tension_2, msg.critical_tension) == (T1, T2, t_bp)
-    assert msg.margin == pytest.approx(t_bp - 9.0, rel=1e-15)
+    assert msg.margin == pytest.approx(t_bp - 9.0, rel=ULP_REL)
     assert (msg.stable, msg.converged) == (True, True)
     beyond = rc.stability_margin_msg(header, t_bp, 1.0, t_bp, False, False)
-    assert beyond.margin == pytest.approx(-1.0, rel=1e-12)
+    assert beyond.margin == pytest.approx(-1.0, rel=ROUND_OFF_REL)
     assert (beyond.stable, beyond.converged) == (False, False)
     _serializes(msg)
     with pytest.raises(ValueError, match='critical_tension'):
@@ -418,7 +431,7 @@ def test_stamp_round_trip(seconds, sec, nanosec):
     stamp = rc.stamp_from_seconds(seconds)
     assert isinstance(stamp, Time)
     assert (stamp.sec, stamp.nanosec) == (sec, nanosec)
-    assert rc.seconds_from_stamp(stamp) == pytest.approx(seconds, abs=1e-9)
+    assert rc.seconds_from_stamp(stamp) == pytest.approx(seconds, abs=STAMP_RESOLUTION_S)
     _serializes(stamp)
 
 
@@ -430,4 +443,4 @@ def test_stamp_invalid_and_rclpy_time():
     from rclpy.time import Time as RclpyTime  # accepted where a stamp is expected
 
     t = RclpyTime(seconds=5, nanoseconds=7)
-    assert rc.seconds_from_stamp(t) == pytest.approx(5.000000007, abs=1e-12)
+    assert rc.seconds_from_stamp(t) == pytest.approx(5.000000007, abs=ROUND_OFF_ABS)

@@ -7,6 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    CALIBRATED_SHAPE_M,
+    CALIBRATION_REL,
+    EXTRACTION_NODE_M,
+    EXTRACTION_TIP_M,
+    ROUND_OFF_ABS,
+)
 
 from tdcr_model.calibration import Measurement, calibrate, model_nodes
 from tdcr_model.shape import extract_backbone, load_point_cloud, shape_errors, tip_orientation
@@ -50,9 +57,9 @@ def test_extraction_from_noisy_uneven_clouds(request, name, t1, t2):
     nodes = extract_backbone(pts, design.length_m, n_nodes)
     assert nodes.shape == (n_nodes + 1, 2)
     # every node lies on the generating backbone within 0.3 mm
-    assert np.max(_distance_to_curve(nodes[1:], bb)) <= 3e-4
+    assert np.max(_distance_to_curve(nodes[1:], bb)) <= EXTRACTION_NODE_M
     # and the tip is found
-    assert np.linalg.norm(nodes[-1] - bb.position[-1]) < 3e-3
+    assert np.linalg.norm(nodes[-1] - bb.position[-1]) < EXTRACTION_TIP_M
 
 
 def test_extraction_errors():
@@ -80,7 +87,7 @@ def test_metrics_against_hand_computed_values():
     b = a + np.array([0.003, 0.0])
     e = shape_errors(a, b)
     assert e.tip_m == pytest.approx(0.003) and e.shape_m == pytest.approx(0.003)
-    assert e.orientation_rad == pytest.approx(0.0, abs=1e-12)
+    assert e.orientation_rad == pytest.approx(0.0, abs=ROUND_OFF_ABS)
     # a line tilted towards +x0: theta = -atan(dx/dy)
     tilted = np.column_stack([np.linspace(0, 0.1, 6), np.linspace(0, 0.1, 6)])
     assert tip_orientation(tilted) == pytest.approx(-math.pi / 4)
@@ -102,12 +109,12 @@ def test_calibration_recovers_e_and_rd_on_one_disk(one_disk):
     meas = _synthetic(truth, [(t, 0.0) for t in np.linspace(2.7, 27.0, 10)], rng)
     res = calibrate(one_disk, meas, fit=("youngs_modulus_pa", "hole_distance_m"))
     assert res.success
-    assert res.values["youngs_modulus_pa"] == pytest.approx(160e9, rel=0.02)
-    assert res.values["hole_distance_m"] == pytest.approx(0.0142, rel=0.02)
+    assert res.values["youngs_modulus_pa"] == pytest.approx(160e9, rel=CALIBRATION_REL)
+    assert res.values["hole_distance_m"] == pytest.approx(0.0142, rel=CALIBRATION_REL)
     s = res.summary()
     assert s["after"]["tip_m"] < s["before"]["tip_m"]
-    assert s["after"]["shape_m"] < 1e-3  # at the noise level (0.3 mm per coordinate)
-    assert 0 < res.std["youngs_modulus_pa"] < 0.02 * 160e9
+    assert s["after"]["shape_m"] < CALIBRATED_SHAPE_M  # at the noise level (0.3 mm per coordinate)
+    assert 0 < res.std["youngs_modulus_pa"] < CALIBRATION_REL * 160e9
 
 
 def test_calibration_recovers_friction_on_two_disks(two_disk):
@@ -116,4 +123,4 @@ def test_calibration_recovers_friction_on_two_disks(two_disk):
     start = two_disk.with_overrides(friction_coefficient=0.1)
     meas = _synthetic(truth, [(t, 0.0) for t in np.linspace(3.0, 18.0, 7)], rng, n_nodes=80)
     res = calibrate(start, meas, fit=("friction_coefficient",))
-    assert res.values["friction_coefficient"] == pytest.approx(0.25, rel=0.02)
+    assert res.values["friction_coefficient"] == pytest.approx(0.25, rel=CALIBRATION_REL)

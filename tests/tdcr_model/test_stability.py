@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from support.tolerances import DETERMINANT_NEAR_TIP_REL
 
 from tdcr_model.critical import critical_tension
 from tdcr_model.stability import stability
@@ -35,7 +36,8 @@ def test_criterion_flip_agrees_with_the_branch_point(two_disk):
 def test_determinant_at_the_tip_is_one_over_ei(two_disk):
     st = stability(two_disk, forward_statics(two_disk, 8.0, 1.0))
     # the last node sits 1/20 of a subsegment before the tip; D -> diag(1/EI, 1, 1) there
-    assert st.determinant[-1] == pytest.approx(1.0 / two_disk.bending_stiffness, rel=0.2)
+    assert st.determinant[-1] == pytest.approx(1.0 / two_disk.bending_stiffness,
+                                               rel=DETERMINANT_NEAR_TIP_REL)
 
 
 @pytest.mark.parametrize("name", ["one_disk", "two_disk"])

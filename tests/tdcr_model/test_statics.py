@@ -12,6 +12,25 @@ import time
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    BASELINE_STATE_ABS,
+    BASELINE_TENSION_ABS,
+    BASELINE_TIP_ABS,
+    CANTILEVER_AGREEMENT,
+    COLLISION_CHORD_M,
+    FD_JACOBIAN_ABS,
+    FD_PARAMETER_ABS,
+    FD_REL,
+    INVERSE_JACOBIAN_MAX_COND,
+    MIRROR_ABS,
+    NEWTON_ABS,
+    PAPER_FIGURE_REL,
+    PAPER_HOLE_COLLISION_ABS_N,
+    ROUND_OFF_ABS,
+    SOLVE_TIME_LIMIT_S,
+    TWO_SOLVES_ABS,
+    ULP_ABS,
+)
 
 from tdcr_model.statics import (
     TipForce,
@@ -32,9 +51,9 @@ def test_cantilever_tip_force_matches_closed_form_elastica(one_disk, elastica, l
     r = forward_statics(one_disk, 0.0, 0.0, TipForce(force, 0.0))
     assert r.converged, r.message
     x_ref, y_ref, th_ref = elastica.cantilever_tip(force, length, ei)
-    assert abs(r.tip.x - x_ref) < 1e-7
-    assert abs(r.tip.y - y_ref) < 1e-7
-    assert abs(r.tip.theta - th_ref) < 1e-7
+    assert abs(r.tip.x - x_ref) < CANTILEVER_AGREEMENT
+    assert abs(r.tip.y - y_ref) < CANTILEVER_AGREEMENT
+    assert abs(r.tip.theta - th_ref) < CANTILEVER_AGREEMENT
 
 
 # ------------------------------------------------------------------ symmetries
@@ -45,10 +64,10 @@ def test_equal_tensions_below_t_bp_stay_straight(request, name, tension):
     r = forward_statics(design, tension / 2, tension / 2)
     assert r.converged, r.message
     bb = r.backbone
-    assert np.max(np.abs(bb.theta)) < 1e-9
-    assert np.max(np.abs(bb.position[:, 0])) < 1e-9
-    assert r.tip.y == pytest.approx(design.length_m, abs=1e-9)
-    np.testing.assert_allclose(r.x, straight_state(design, tension), atol=1e-9)
+    assert np.max(np.abs(bb.theta)) < NEWTON_ABS
+    assert np.max(np.abs(bb.position[:, 0])) < NEWTON_ABS
+    assert r.tip.y == pytest.approx(design.length_m, abs=NEWTON_ABS)
+    np.testing.assert_allclose(r.x, straight_state(design, tension), atol=NEWTON_ABS)
 
 
 @pytest.mark.parametrize("name", ["one_disk", "two_disk", "two_disk_frictionless"])
@@ -59,10 +78,10 @@ def test_swapping_tensions_mirrors_the_shape(request, name, t1, t2):
     b = forward_statics(design, t2, t1)
     assert a.converged and b.converged
     pa, pb = a.backbone.position, b.backbone.position
-    np.testing.assert_allclose(pa[:, 0], -pb[:, 0], atol=1e-10)
-    np.testing.assert_allclose(pa[:, 1], pb[:, 1], atol=1e-10)
-    np.testing.assert_allclose(a.backbone.theta, -b.backbone.theta, atol=1e-10)
-    np.testing.assert_allclose(a.segment_tensions, b.segment_tensions[::-1], atol=1e-10)
+    np.testing.assert_allclose(pa[:, 0], -pb[:, 0], atol=MIRROR_ABS)
+    np.testing.assert_allclose(pa[:, 1], pb[:, 1], atol=MIRROR_ABS)
+    np.testing.assert_allclose(a.backbone.theta, -b.backbone.theta, atol=MIRROR_ABS)
+    np.testing.assert_allclose(a.segment_tensions, b.segment_tensions[::-1], atol=MIRROR_ABS)
 
 
 def test_tendon_one_bends_towards_plus_x(two_disk):
@@ -84,8 +103,8 @@ def test_compressive_tip_force_convention(one_disk):
     # phi = -pi/2 pushes towards the base: the straight rod carries that compression
     r = forward_statics(one_disk, 0.0, 0.0, TipForce(2.0, -math.pi / 2))
     assert r.converged
-    np.testing.assert_allclose(r.internal_forces, [[0.0, -2.0]], atol=1e-12)
-    assert TipForce.axial(2.0).vector == pytest.approx((0.0, -2.0), abs=1e-15)
+    np.testing.assert_allclose(r.internal_forces, [[0.0, -2.0]], atol=ROUND_OFF_ABS)
+    assert TipForce.axial(2.0).vector == pytest.approx((0.0, -2.0), abs=ULP_ABS)
 
 
 # ------------------------------------------------------------------ against the baseline
@@ -104,10 +123,10 @@ def test_forward_matches_the_paper_style_baseline(request, baseline, baseline_kw
     b = baseline.baseline_forward(**baseline_kwargs(design), t1=t1, t2=t2, tip_force=force,
                                   tip_angle=angle, friction_sign=sign)
     assert r.converged and b.converged
-    assert abs(r.tip.x - b.tip_x) < 1e-8
-    assert abs(r.tip.y - b.tip_y) < 1e-8
-    assert abs(r.tip.theta - b.tip_theta) < 1e-8
-    np.testing.assert_allclose(r.x, b.x, atol=1e-6)
+    assert abs(r.tip.x - b.tip_x) < BASELINE_TIP_ABS
+    assert abs(r.tip.y - b.tip_y) < BASELINE_TIP_ABS
+    assert abs(r.tip.theta - b.tip_theta) < BASELINE_TIP_ABS
+    np.testing.assert_allclose(r.x, b.x, atol=BASELINE_STATE_ABS)
 
 
 def test_inverse_matches_the_baseline(baseline, baseline_kwargs, two_disk_frictionless):
@@ -115,8 +134,8 @@ def test_inverse_matches_the_baseline(baseline, baseline_kwargs, two_disk_fricti
     r = inverse_statics(d, -math.pi / 4, 13.0)
     b = baseline.baseline_inverse(**baseline_kwargs(d), theta_d=-math.pi / 4, total_tension=13.0)
     assert r.success and b.converged
-    assert r.t1 == pytest.approx(b.t1, abs=1e-7)
-    assert r.t2 == pytest.approx(b.t2, abs=1e-7)
+    assert r.t1 == pytest.approx(b.t1, abs=BASELINE_TENSION_ABS)
+    assert r.t2 == pytest.approx(b.t2, abs=BASELINE_TENSION_ABS)
 
 
 # ------------------------------------------------------------------ inverse statics
@@ -128,11 +147,11 @@ def test_forward_of_inverse_reproduces_theta_d(request, name, theta_d, margin):
     total = minimum_total_tension(design, theta_d).total_tension + margin
     inv = inverse_statics(design, theta_d, total)
     assert inv.success, inv.message
-    assert inv.t1 + inv.t2 == pytest.approx(total, abs=1e-9)
+    assert inv.t1 + inv.t2 == pytest.approx(total, abs=NEWTON_ABS)
     sign = inv.configuration.friction_sign
     fwd = forward_statics(design, inv.t1, inv.t2, friction_sign=sign)
     assert fwd.converged
-    assert abs(fwd.tip.theta - theta_d) < 1e-8
+    assert abs(fwd.tip.theta - theta_d) < TWO_SOLVES_ABS
 
 
 def test_inverse_reports_infeasible_tensions(two_disk_frictionless):
@@ -145,8 +164,8 @@ def test_inverse_reports_infeasible_tensions(two_disk_frictionless):
 def test_minimum_total_tension_for_minus_pi_over_4_is_the_papers(two_disk_frictionless):
     m = minimum_total_tension(two_disk_frictionless, -math.pi / 4)
     assert m.success
-    assert m.t2 == pytest.approx(0.0, abs=1e-9)
-    assert m.total_tension == pytest.approx(8.6, rel=0.05)  # paper Sec. V.C: 8.6 N
+    assert m.t2 == pytest.approx(0.0, abs=NEWTON_ABS)
+    assert m.total_tension == pytest.approx(8.6, rel=PAPER_FIGURE_REL)  # paper Sec. V.C: 8.6 N
     # just below it, inverse statics is infeasible; just above, feasible
     assert not inverse_statics(two_disk_frictionless, -math.pi / 4, m.total_tension - 0.05).feasible
     assert inverse_statics(two_disk_frictionless, -math.pi / 4, m.total_tension + 0.05).feasible
@@ -167,7 +186,7 @@ def test_cold_start_converges_on_the_branch_of_the_straight_rod(request, name):
     for t in tensions:
         r = forward_statics(design, t, 0.0)
         assert r.converged, f"T1 = {t}: {r.message}"
-        assert r.tip.theta == pytest.approx(branch[round(t, 6)], abs=1e-8)
+        assert r.tip.theta == pytest.approx(branch[round(t, 6)], abs=TWO_SOLVES_ABS)
 
 
 # ------------------------------------------------------------------ problem interface
@@ -182,28 +201,28 @@ def test_jacobian_and_parameter_derivatives_match_finite_differences(two_disk):
         xm[k] -= h
         fd = (forward_residual(two_disk, xp, *args[1:], jacobian=False).residual
               - forward_residual(two_disk, xm, *args[1:], jacobian=False).residual) / (2 * h)
-        np.testing.assert_allclose(lin.jacobian[:, k], fd, rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(lin.jacobian[:, k], fd, rtol=FD_REL, atol=FD_JACOBIAN_ABS)
     # d/dT1
     h = 1e-5
     rp = forward_residual(two_disk, x, 10.0 + h, 2.0, args[3], args[4], False).residual
     rm = forward_residual(two_disk, x, 10.0 - h, 2.0, args[3], args[4], False).residual
     fd = (rp - rm) / (2 * h)
-    np.testing.assert_allclose(lin.parameters[:, 0], fd, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(lin.parameters[:, 0], fd, rtol=FD_REL, atol=FD_PARAMETER_ABS)
     # d/dmu via a design change
     d2 = two_disk.with_overrides(friction_coefficient=0.19 + h)
     d1 = two_disk.with_overrides(friction_coefficient=0.19 - h)
     fd = (forward_residual(d2, x, *args[1:], jacobian=False).residual
           - forward_residual(d1, x, *args[1:], jacobian=False).residual) / (2 * h)
-    np.testing.assert_allclose(lin.parameters[:, 5], fd, rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(lin.parameters[:, 5], fd, rtol=FD_REL, atol=FD_PARAMETER_ABS)
 
 
 def test_inverse_residual_rows(two_disk_frictionless):
     d = two_disk_frictionless
     inv = inverse_statics(d, -0.6, 12.0)
     lin = inverse_residual(d, inv.y, -0.6, 12.0)
-    assert np.max(np.abs(lin.residual)) < 1e-9
+    assert np.max(np.abs(lin.residual)) < NEWTON_ABS
     assert lin.jacobian.shape == (8, 8)
-    assert np.linalg.cond(lin.jacobian) < 1e12
+    assert np.linalg.cond(lin.jacobian) < INVERSE_JACOBIAN_MAX_COND
 
 
 # ------------------------------------------------------------------ bad input
@@ -230,12 +249,12 @@ def test_bad_warm_start_and_angles(two_disk):
 def test_non_convergent_case_returns_within_a_second(two_disk):
     t = time.perf_counter()
     r = forward_statics(two_disk, 10.0, 0.0, x0=[1e4, 1e6, -1e6, 1e4, -1e6, 1e6])
-    assert time.perf_counter() - t < 1.0
+    assert time.perf_counter() - t < SOLVE_TIME_LIMIT_S
     assert not r.converged
     assert r.message
     t = time.perf_counter()
     r = forward_statics(two_disk, 10.0, 0.0, time_limit_s=1e-4)
-    assert time.perf_counter() - t < 1.0
+    assert time.perf_counter() - t < SOLVE_TIME_LIMIT_S
     assert not r.converged and "time limit" in r.message
 
 
@@ -248,6 +267,6 @@ def test_single_tendon_branch_ends_where_the_tendon_holes_collide(one_disk):
         assert r.converged
         rows.append((r.min_chord_m, t, r.hole_collision))
     chord, t_min, flagged = min(rows)
-    assert t_min == pytest.approx(46.0, abs=1.0)
-    assert chord < 1e-3 and flagged
+    assert t_min == pytest.approx(46.0, abs=PAPER_HOLE_COLLISION_ABS_N)
+    assert chord < COLLISION_CHORD_M and flagged
     assert not forward_statics(one_disk, 30.0, 0.0).hole_collision
