@@ -6,6 +6,14 @@ import math
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    COVERAGE_MAX,
+    COVERAGE_MIN,
+    EXACT_FIT_CONFIDENCE_REL,
+    EXACT_FIT_REL,
+    ROUND_OFF_ABS,
+    ROUND_OFF_REL,
+)
 
 from tdcr_softening.experiment.stiffness import PAPER_WEIGHTS_G, fit_stiffness, weight_force_n
 from tdcr_softening.experiment.tracking import tracking_stats
@@ -22,10 +30,10 @@ def test_exact_line_gives_exact_stiffness():
     f = np.array([weight_force_n(m) for m in PAPER_WEIGHTS_G] * 5)
     d = 0.003 + f / 9.41  # offset removed by the fit
     fit = fit_stiffness(f, d)
-    assert fit.stiffness == pytest.approx(9.41, rel=1e-9)
-    assert fit.offset_m == pytest.approx(0.003, abs=1e-12)
+    assert fit.stiffness == pytest.approx(9.41, rel=EXACT_FIT_REL)
+    assert fit.offset_m == pytest.approx(0.003, abs=ROUND_OFF_ABS)
     assert fit.r_squared == pytest.approx(1.0)
-    assert fit.confidence[0] == pytest.approx(9.41, rel=1e-6)
+    assert fit.confidence[0] == pytest.approx(9.41, rel=EXACT_FIT_CONFIDENCE_REL)
 
 
 def test_noisy_line_confidence_covers_the_truth():
@@ -36,11 +44,11 @@ def test_noisy_line_confidence_covers_the_truth():
         d = f / 5.74 + rng.normal(0.0, 5e-4, f.size)
         lo, hi = fit_stiffness(f, d).confidence
         covered += lo <= 5.74 <= hi
-    assert 0.9 <= covered / 200 <= 0.99  # a 95 % interval
+    assert COVERAGE_MIN <= covered / 200 <= COVERAGE_MAX  # a 95 % interval
     # the slope agrees with numpy's own least squares
     d = f / 5.74 + rng.normal(0.0, 5e-4, f.size)
     slope = np.polyfit(f, d, 1)[0]
-    assert fit_stiffness(f, d).stiffness == pytest.approx(1.0 / slope, rel=1e-12)
+    assert fit_stiffness(f, d).stiffness == pytest.approx(1.0 / slope, rel=ROUND_OFF_REL)
 
 
 def test_bad_fits():

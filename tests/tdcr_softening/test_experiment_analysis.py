@@ -17,6 +17,28 @@ from pathlib import Path
 import numpy as np
 import pytest
 from support import experiment_bags as eb
+from support.tolerances import (
+    ABSOLUTE_ONLY,
+    CLOCK_ROUND_OFF_S,
+    CLOUD_TIP_M,
+    EXACT,
+    EXTRACTION_NODE_M,
+    FLOAT32_REL,
+    MEAN_DISPLACEMENT_ABS_M,
+    NOISY_FIT_REL,
+    NONLINEAR_K_ERROR_PCT,
+    NONLINEAR_K_REL,
+    POINT_DECODE_ABS,
+    PRINTED_4G_REL,
+    ROUND_OFF_ABS,
+    ROUND_OFF_REL,
+    SAME_FLOAT_ABS,
+    SETTLED_TAIL_M,
+    SMALL_FORCE_FD_REL,
+    SMALL_FORCE_LINE_REL,
+    TRACKING_MAX_ERROR_N,
+    TRACKING_MEAN_ERROR_N,
+)
 
 from tdcr_model.design import PRESETS
 from tdcr_model.shape import points_from_pointcloud2
@@ -65,22 +87,23 @@ def test_known_linear_compliance_is_recovered(tmp_path, storage):
     exp = eb.Experiment(configs, forces_along(phi), linear_tip, trials=3, noise_m=1e-4, seed=3)
     path = exp.write(tmp_path / "bag", storage=storage)
     result = analyse_stiffness(read_experiment(path), compare_model=False)
-    assert [g.total_tension_n for g in result.groups] == pytest.approx([13.0, 17.0], abs=1e-12)
+    assert [g.total_tension_n for g in result.groups] == pytest.approx([13.0, 17.0],
+                                                                       abs=ROUND_OFF_ABS)
     fhat = np.array([math.cos(phi), math.sin(phi)])
     for g, (t1, t2) in zip(result.groups, configs, strict=True):
         k_true = 1.0 / (fhat @ compliance(t1, t2) @ fhat)
         assert g.trials == 3 and g.forces_n.size == 3 * len(WEIGHTS_N)
         assert g.setpoints_n == pytest.approx((t1, t2))
-        assert g.direction == pytest.approx(tuple(fhat), abs=1e-12)
+        assert g.direction == pytest.approx(tuple(fhat), abs=ROUND_OFF_ABS)
         lo, hi = g.fit.confidence
         assert lo <= k_true <= hi
-        assert g.stiffness_n_per_m == pytest.approx(k_true, rel=0.03)
+        assert g.stiffness_n_per_m == pytest.approx(k_true, rel=NOISY_FIT_REL)
         assert g.prediction is None
         # Fig. 18's bands: one sample per trial at each weight, around |F| / K
-        assert [w.force_n for w in g.weights] == pytest.approx(WEIGHTS_N, abs=1e-12)
+        assert [w.force_n for w in g.weights] == pytest.approx(WEIGHTS_N, abs=ROUND_OFF_ABS)
         for w in g.weights:
             assert w.n == 3 and w.min_m <= w.mean_m <= w.max_m
-            assert w.mean_m == pytest.approx(w.force_n / k_true, abs=1e-4)
+            assert w.mean_m == pytest.approx(w.force_n / k_true, abs=MEAN_DISPLACEMENT_ABS_M)
     # each configuration change cuts one segment (the last weight before it); nothing else
     dropped = [s for s in result.segments if not s.kept]
     assert len(dropped) == len(configs) - 1
@@ -135,37 +158,38 @@ def test_statics_bag_matches_the_nonlinear_prediction(statics_bag):
     for g in result.groups:
         pred = g.prediction
         assert pred.ok, pred.message
-        assert g.stiffness_n_per_m == pytest.approx(pred.stiffness_n_per_m, rel=1e-6)
-        assert abs(g.error_pct) < 1e-4
+        assert g.stiffness_n_per_m == pytest.approx(pred.stiffness_n_per_m, rel=NONLINEAR_K_REL)
+        assert abs(g.error_pct) < NONLINEAR_K_ERROR_PCT
         # an independent reference: numpy's line through the cold-started solves
         t1, t2 = g.setpoints_n
         p0 = np.array(statics_tip(t1, t2, 0.0, 0.0))
         d_ref = [(np.array(statics_tip(t1, t2, *f)) - p0) @ fhat
                  for f in forces_along(-math.pi / 2)]
         k_ref = 1.0 / np.polyfit(WEIGHTS_N, d_ref, 1)[0]
-        assert g.stiffness_n_per_m == pytest.approx(k_ref, rel=1e-6)
-        assert pred.stiffness_n_per_m == pytest.approx(k_ref, rel=1e-6)
+        assert g.stiffness_n_per_m == pytest.approx(k_ref, rel=NONLINEAR_K_REL)
+        assert pred.stiffness_n_per_m == pytest.approx(k_ref, rel=NONLINEAR_K_REL)
         # the linearised stiffness against a finite difference of the statics (tiny force)
         eps = 1e-5
         p1 = np.array(statics_tip(t1, t2, *(eps * fhat)))
         k_fd = eps / ((p1 - p0) @ fhat)
-        assert pred.linearised_n_per_m == pytest.approx(k_fd, rel=2e-3)
+        assert pred.linearised_n_per_m == pytest.approx(k_fd, rel=SMALL_FORCE_FD_REL)
         # the paper's weights are not small forces: the line fit differs from the slope at 0
         # by what the two independent references say
         assert pred.stiffness_n_per_m / pred.linearised_n_per_m == pytest.approx(
-            k_ref / k_fd, rel=2e-3)
+            k_ref / k_fd, rel=SMALL_FORCE_FD_REL)
         assert abs(k_ref / k_fd - 1.0) > 0.05
         # ... and tends to it for small forces
         small = predict_group(DESIGN, (t1, t2), forces_along(-math.pi / 2, [1e-4, 2e-4, 3e-4]))
-        assert small.stiffness_n_per_m == pytest.approx(pred.linearised_n_per_m, rel=5e-3)
+        assert small.stiffness_n_per_m == pytest.approx(pred.linearised_n_per_m,
+                                                        rel=SMALL_FORCE_LINE_REL)
         # off the axes too: the linearised stiffness is the one along the force
         phi = -math.pi / 2 + 0.7
         ghat = np.array([math.cos(phi), math.sin(phi)])
         oblique = predict_group(DESIGN, (t1, t2), forces_along(phi, [1e-4, 2e-4, 3e-4]))
         p2 = np.array(statics_tip(t1, t2, *(eps * ghat)))
         k_fd2 = eps / ((p2 - p0) @ ghat)
-        assert oblique.linearised_n_per_m == pytest.approx(k_fd2, rel=2e-3)
-        assert oblique.stiffness_n_per_m == pytest.approx(k_fd2, rel=5e-3)
+        assert oblique.linearised_n_per_m == pytest.approx(k_fd2, rel=SMALL_FORCE_FD_REL)
+        assert oblique.stiffness_n_per_m == pytest.approx(k_fd2, rel=SMALL_FORCE_LINE_REL)
         assert abs(k_fd2 / k_fd - 1.0) > 0.05  # a different direction, a different stiffness
     k13, k17 = (g.stiffness_n_per_m for g in result.groups)
     assert k13 > k17  # softening: K decreases with the total tension (Sec. V.C)
@@ -245,7 +269,7 @@ def test_setpoint_change_inside_a_segment_is_dropped(tmp_path):
     # the kept displacements equal the compliance model's
     fhat = np.array([0.0, -1.0])
     d_ref = (compliance(9.5, 4.0) @ np.array(f2)) @ fhat
-    assert result.trials[1].displacements_m[1] == pytest.approx(d_ref, abs=1e-9)
+    assert result.trials[1].displacements_m[1] == pytest.approx(d_ref, abs=SETTLED_TAIL_M)
 
 
 def test_short_segments_and_window_validation(tmp_path):
@@ -293,10 +317,10 @@ def test_plots_write_pngs_and_return_their_data(tmp_path, statics_bag):
         assert c.total_tension_n == g.total_tension_n
         # recomputed from the raw samples: per weight mean/min/max minus the fit offset
         for k, f in enumerate(c.forces_n):
-            d = g.displacements_m[np.abs(g.forces_n - f) < 1e-9]
-            assert c.mean_m[k] == pytest.approx(d.mean() - g.fit.offset_m, abs=1e-12)
-            assert c.min_m[k] == pytest.approx(d.min() - g.fit.offset_m, abs=1e-12)
-            assert c.max_m[k] == pytest.approx(d.max() - g.fit.offset_m, abs=1e-12)
+            d = g.displacements_m[np.abs(g.forces_n - f) < SAME_FLOAT_ABS]
+            assert c.mean_m[k] == pytest.approx(d.mean() - g.fit.offset_m, abs=ROUND_OFF_ABS)
+            assert c.min_m[k] == pytest.approx(d.min() - g.fit.offset_m, abs=ROUND_OFF_ABS)
+            assert c.max_m[k] == pytest.approx(d.max() - g.fit.offset_m, abs=ROUND_OFF_ABS)
         assert c.fit_m[-1] == pytest.approx(c.line_forces_n[-1] / g.stiffness_n_per_m)
         assert c.model_m[-1] == pytest.approx(
             c.line_forces_n[-1] / g.prediction.stiffness_n_per_m)
@@ -310,12 +334,13 @@ def test_plots_write_pngs_and_return_their_data(tmp_path, statics_bag):
     ev_t = np.array([t for t, _ in events])
     for k, (c, td) in enumerate(zip(tcurves, tracking.tendons, strict=True)):
         np.testing.assert_array_equal(c.measured_n, data.tension_n[:, k])
-        idx = np.searchsorted(ev_t, c.measured_t_s + 1e-9, side="right") - 1
+        idx = np.searchsorted(ev_t, c.measured_t_s + CLOCK_ROUND_OFF_S, side="right") - 1
         err = c.measured_n - np.array([v[k] for _, v in events])[idx]
         assert td.stats.n == c.measured_n.size
-        assert td.stats.mean_error_n == pytest.approx(err.mean(), abs=1e-12)
-        assert td.stats.max_abs_error_n == pytest.approx(np.abs(err).max(), abs=1e-12)
-        assert abs(td.stats.mean_error_n) < 0.01 and td.stats.max_abs_error_n < 0.1
+        assert td.stats.mean_error_n == pytest.approx(err.mean(), abs=ROUND_OFF_ABS)
+        assert td.stats.max_abs_error_n == pytest.approx(np.abs(err).max(), abs=ROUND_OFF_ABS)
+        assert (abs(td.stats.mean_error_n) < TRACKING_MEAN_ERROR_N
+                and td.stats.max_abs_error_n < TRACKING_MAX_ERROR_N)
 
 
 # ------------------------------------------------------------------ (e) point clouds
@@ -339,7 +364,8 @@ def test_pointcloud2_decoding_of_offsets_padding_and_byte_order():
         fields.append({"name": "intensity", "offset": 0, "datatype": kind})
         got = points_from_pointcloud2(buf.tobytes(), fields, step, width, height,
                                       is_bigendian=dtype.startswith(">"), row_step=row_step)
-        np.testing.assert_allclose(got, pts, rtol=1e-6 if item == 4 else 0, atol=1e-7)
+        np.testing.assert_allclose(got, pts, rtol=FLOAT32_REL if item == 4 else ABSOLUTE_ONLY,
+                                   atol=POINT_DECODE_ABS)
     with pytest.raises(ValueError, match="lack z"):
         points_from_pointcloud2(b"", fields[:2], step, 0)
 
@@ -369,13 +395,13 @@ def test_backbone_from_a_pointcloud2_bag(tmp_path, storage):
         bag.write("/camera/points", eb.START_NS + 10**9, eb.cloud(1.0, pts))
     clouds = read_point_clouds(path, "/camera/points")
     assert len(clouds) == 1 and clouds[0][0] == pytest.approx(1.0)
-    np.testing.assert_allclose(clouds[0][1], pts.astype(np.float32), rtol=0, atol=0)
+    np.testing.assert_allclose(clouds[0][1], pts.astype(np.float32), rtol=EXACT, atol=EXACT)
     n = 20
     nodes = extract_backbone(clouds[0][1], DESIGN.length_m, n)
     s_nodes = np.linspace(0.0, DESIGN.length_m, n + 1)
     ref = np.column_stack([np.interp(s_nodes, bb.s, bb.position[:, 0]),
                            np.interp(s_nodes, bb.s, bb.position[:, 1])])
-    assert np.max(np.linalg.norm(nodes - ref, axis=1)) < 3e-4
+    assert np.max(np.linalg.norm(nodes - ref, axis=1)) < EXTRACTION_NODE_M
     with pytest.raises(ExperimentError, match="/camera/nope"):
         read_point_clouds(path, "/camera/nope")
     with pytest.raises(ExperimentError, match="not sensor_msgs/msg/PointCloud2"):
@@ -399,15 +425,15 @@ def test_cli_stiffness_table_json_and_plot(tmp_path, statics_bag):
             if line.split() and line.split()[0] in ("13.000", "17.000")]
     assert len(rows) == 2
     for row, g in zip(rows, expected.groups, strict=True):
-        assert float(row[3]) == pytest.approx(g.stiffness_n_per_m, rel=1e-3)
-        assert float(row[-1]) == pytest.approx(g.prediction.linearised_n_per_m, rel=1e-3)
+        assert float(row[3]) == pytest.approx(g.stiffness_n_per_m, rel=PRINTED_4G_REL)
+        assert float(row[-1]) == pytest.approx(g.prediction.linearised_n_per_m, rel=PRINTED_4G_REL)
     assert _is_png(tmp_path / "f.png")
     run = run_cli("stiffness", path, "--json", "--design", "paper-2disk")
     assert run.returncode == 0, run.stderr
     data = json.loads(run.stdout)
     assert data["design_source"] == "preset paper-2disk"
     assert [g["stiffness_n_per_m"] for g in data["groups"]] == pytest.approx(
-        [g.stiffness_n_per_m for g in expected.groups], rel=1e-12)
+        [g.stiffness_n_per_m for g in expected.groups], rel=ROUND_OFF_REL)
 
 
 def test_cli_tracking_and_shape(tmp_path, statics_bag):
@@ -423,7 +449,7 @@ def test_cli_tracking_and_shape(tmp_path, statics_bag):
                   "--tensions", t1, t2, "--json")
     assert run.returncode == 0, run.stderr
     data = json.loads(run.stdout)
-    assert len(data["nodes"]) == 11 and data["errors"]["tip_m"] < 5e-4
+    assert len(data["nodes"]) == 11 and data["errors"]["tip_m"] < CLOUD_TIP_M
     run = run_cli("shape", tmp_path / "cloud.npy", "--nodes", 10)
     assert run.returncode == 2 and "--length-m" in run.stderr
 
@@ -448,7 +474,7 @@ def test_cli_shape_from_a_pointcloud2_bag(tmp_path):
     s_nodes = np.linspace(0.0, DESIGN.length_m, 21)
     ref = np.column_stack([np.interp(s_nodes, bb.s, bb.position[:, 0]),
                            np.interp(s_nodes, bb.s, bb.position[:, 1])])
-    assert np.max(np.linalg.norm(nodes - ref, axis=1)) < 3e-4  # printed to 1 um
+    assert np.max(np.linalg.norm(nodes - ref, axis=1)) < EXTRACTION_NODE_M  # printed to 1 um
     assert "tip error" in lines[-1]
     run = run_cli("shape", path, "--topic", "/camera/nope", "--nodes", 8)
     assert run.returncode == 2

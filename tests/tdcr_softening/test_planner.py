@@ -6,6 +6,19 @@ import math
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    CONSTRAINT_REL,
+    LIMIT_REL,
+    NEWTON_ABS,
+    PAPER_FIGURE_REL,
+    PLANNED_STIFFNESS_REL,
+    PLANNED_TOTAL_ABS_N,
+    RAMP_ANGLE_ABS,
+    RATE_ROUND_OFF_REL,
+    ROUND_OFF_ABS,
+    TENSION_ROUND_OFF_N,
+    TWO_SOLVES_ABS,
+)
 
 from tdcr_model.design import preset
 from tdcr_model.statics import forward_statics, minimum_total_tension
@@ -36,22 +49,22 @@ def curve(design):
 
 def test_curve_spans_min_feasible_to_the_margin_and_falls(curve, design):
     assert curve.t_min == pytest.approx(minimum_total_tension(design, THETA).total_tension)
-    assert curve.t_max == pytest.approx(0.95 * design.critical_tension_n, rel=1e-9)
+    assert curve.t_max == pytest.approx(0.95 * design.critical_tension_n, rel=LIMIT_REL)
     kyy = curve.stiffness(math.pi / 2)
     assert np.all(np.diff(kyy) < 0)  # Fig. 16c: K falls with T_d
     # the paper's model values on the curve (Fig. 16c)
-    assert np.interp(13.0, curve.total_tension, kyy) == pytest.approx(9.41, rel=0.05)
-    assert np.interp(17.0, curve.total_tension, kyy) == pytest.approx(5.74, rel=0.05)
+    assert np.interp(13.0, curve.total_tension, kyy) == pytest.approx(9.41, rel=PAPER_FIGURE_REL)
+    assert np.interp(17.0, curve.total_tension, kyy) == pytest.approx(5.74, rel=PAPER_FIGURE_REL)
 
 
 def test_plan_hits_the_commanded_stiffness(curve, design):
     p = plan(curve, SofteningCommand(THETA, stiffness=10.0, direction_rad=math.pi / 2))
     assert p.ok, p.message
-    assert p.t1 + p.t2 == pytest.approx(p.total_tension, abs=1e-9)
+    assert p.t1 + p.t2 == pytest.approx(p.total_tension, abs=NEWTON_ABS)
     # independent check: the core's stiffness at those tensions
     k = tip_stiffness_at(design, t1=p.t1, t2=p.t2)
-    assert k.kyy == pytest.approx(10.0, rel=1e-3)
-    assert forward_statics(design, p.t1, p.t2).tip.theta == pytest.approx(THETA, abs=1e-8)
+    assert k.kyy == pytest.approx(10.0, rel=PLANNED_STIFFNESS_REL)
+    assert forward_statics(design, p.t1, p.t2).tip.theta == pytest.approx(THETA, abs=TWO_SOLVES_ABS)
     assert p.stability_margin == pytest.approx(design.critical_tension_n - p.total_tension)
 
 
@@ -96,12 +109,12 @@ def test_ramp_respects_the_rate_and_never_crosses_the_limit(curve, design):
         sp.append(ramp.advance(dt))
         assert len(sp) < 10000
     sp = np.array(sp)
-    assert np.max(np.abs(np.diff(sp, axis=0))) <= rate * dt * (1 + 1e-9)
-    assert np.max(sp.sum(axis=1)) <= 20.0 + 1e-9 < 0.95 * design.critical_tension_n
-    assert sp[-1] == pytest.approx([b.t1, b.t2], abs=1e-12)
+    assert np.max(np.abs(np.diff(sp, axis=0))) <= rate * dt * (1 + RATE_ROUND_OFF_REL)
+    assert np.max(sp.sum(axis=1)) <= 20.0 + TENSION_ROUND_OFF_N < 0.95 * design.critical_tension_n
+    assert sp[-1] == pytest.approx([b.t1, b.t2], abs=ROUND_OFF_ABS)
     # every setpoint pair is an equilibrium near theta_d (inverse statics along the path)
     for t1, t2 in sp[:: max(1, len(sp) // 8)]:
-        assert forward_statics(design, t1, t2).tip.theta == pytest.approx(THETA, abs=2e-2)
+        assert forward_statics(design, t1, t2).tip.theta == pytest.approx(THETA, abs=RAMP_ANGLE_ABS)
 
 
 def test_ramp_from_rest_stays_feasible(curve, design):
@@ -109,7 +122,7 @@ def test_ramp_from_rest_stays_feasible(curve, design):
     ramp = SetpointRamp(design, (0.0, 0.0, 0.0, 0.0), target, 5.0)
     while not ramp.done:
         t1, t2 = ramp.advance(0.05)
-        assert t1 >= -1e-9 and t2 >= -1e-9
+        assert t1 >= -TENSION_ROUND_OFF_N and t2 >= -TENSION_ROUND_OFF_N
 
 
 def test_shared_limit_follows_the_controller_and_needs_both_to_go_beyond():
@@ -132,8 +145,8 @@ def test_plan_within_a_lowered_limit_is_re_planned_to_the_limit(curve, design):
     lower = stiffness_curve(design, THETA, margin=0.6)
     p = plan_within_limit(lower, active)
     assert p.ok and "re-planned" in p.message
-    assert p.total_tension == pytest.approx(0.6 * t_bp, rel=1e-9)
-    assert p.t1 + p.t2 == pytest.approx(p.total_tension, rel=1e-6)
+    assert p.total_tension == pytest.approx(0.6 * t_bp, rel=LIMIT_REL)
+    assert p.t1 + p.t2 == pytest.approx(p.total_tension, rel=CONSTRAINT_REL)
     # theta_d needs more than the new limit: not ok, and says why
     tiny = stiffness_curve(design, THETA, margin=0.1)
     assert not plan_within_limit(tiny, active).ok
@@ -147,7 +160,7 @@ def test_ramp_position_is_the_equilibrium_of_the_setpoints(curve, design):
     for _ in range(10):
         t1, t2 = ramp.advance(0.1)
     th, total = ramp.position
-    assert total == pytest.approx(t1 + t2, abs=1e-6)
+    assert total == pytest.approx(t1 + t2, abs=PLANNED_TOTAL_ABS_N)
     assert THETA < th < -0.5
     while not ramp.done:
         ramp.advance(1.0)
