@@ -3,6 +3,7 @@
 import itertools
 
 import pytest
+from support.tolerances import DEVICE_DRIFT_NS
 
 from tdcr_driver.device_clock import US_WRAP, DeviceClock
 
@@ -16,9 +17,9 @@ def test_burst_arrivals_keep_the_device_spacing():
     stamps = [clock.to_host_ns(d, h) for d, h in reads]
     # the device's spacing, up to the allowed drift (1e-4 * 30 ms = 3 µs at the burst)
     for a, b in itertools.pairwise(stamps):
-        assert b - a == pytest.approx(10_000_000, abs=5_000)
+        assert b - a == pytest.approx(10_000_000, abs=DEVICE_DRIFT_NS)
     assert stamps[0] == 1_000_000  # the least-delayed frame's offset
-    assert stamps[7] == pytest.approx(71_000_000, abs=5_000)  # not the burst's read time
+    assert stamps[7] == pytest.approx(71_000_000, abs=DEVICE_DRIFT_NS)  # not the burst's read time
     assert burst_read == 91_000_000
 
 

@@ -7,6 +7,18 @@ import time
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    DELAYED_ANSWER_MIN_S,
+    FAKE_ADC_FRAMES_MAX,
+    FAKE_ADC_FRAMES_MIN,
+    FAKE_THREAD_SLACK_S,
+    PMX_TIMEOUT_RETURN_S,
+    READ_TIMEOUT_MIN_S,
+    RESET_DELAY_MIN_S,
+    SELF_LOCK_HOLD_N,
+    SELF_LOCK_STALL_REL,
+    WATCHDOG_LATEST_S,
+)
 from support.waiting import wait_for
 
 from tdcr_driver import protocol as p
@@ -66,7 +78,7 @@ def test_link_reads_time_out_on_a_silent_line():
     with Link("loop://", read_timeout_s=0.05) as link:
         t0 = time.monotonic()
         assert link.read() == b""
-        assert time.monotonic() - t0 >= 0.04
+        assert time.monotonic() - t0 >= READ_TIMEOUT_MIN_S
         link.write(b"abc")
         assert link.read() == b"abc"
 
@@ -95,7 +107,7 @@ def test_fake_boots_on_open_and_answers_hello_request(fake):
         t0 = time.monotonic()
         dec = p.Decoder()
         frames = handshake(link, dec)
-        assert hello_seen(frames) and time.monotonic() - t0 >= 0.09  # the reset delay
+        assert hello_seen(frames) and time.monotonic() - t0 >= RESET_DELAY_MIN_S  # the reset delay
         link.write(p.encode(p.HelloRequest(), 0))
         frames = handshake(link, dec)
         hello = next(f.message for f in frames if isinstance(f.message, p.Hello))
@@ -116,7 +128,7 @@ def test_fake_watchdog_releases_after_200_ms(fake):
         assert wait_for(lambda: fake.applied_duties == (0, 0), 2.0)
         trip = fake.duty_history[-1]
         assert trip.reason == "watchdog"
-        assert 0.2 <= trip.time_s - t_cmd <= 0.25 + 0.1
+        assert 0.2 <= trip.time_s - t_cmd <= WATCHDOG_LATEST_S + FAKE_THREAD_SLACK_S
         frames = read_frames(link, p.Decoder(), lambda fs: any(
             isinstance(f.message, p.Status) and f.message.flags & p.StatusFlag.WATCHDOG_TRIPPED
             for f in fs))
@@ -133,11 +145,11 @@ def test_fake_configure_changes_rate_and_watchdog(fake):
         t0 = time.monotonic()
         frames = read_frames(link, dec, lambda fs: time.monotonic() - t0 > 1.0, 3.0)
         adc = [f.message for f in frames if isinstance(f.message, p.AdcReading)]
-        assert 150 <= len(adc) <= 230     # 200 Hz
+        assert FAKE_ADC_FRAMES_MIN <= len(adc) <= FAKE_ADC_FRAMES_MAX     # 200 Hz
         link.write(p.encode(p.MotorCommand(500, 500), 2))
         assert wait_for(lambda: fake.applied_duties == (500, 500), 2.0)
         assert wait_for(lambda: fake.applied_duties == (0, 0), 2.0)
-        assert fake.duty_history[-1].time_s - fake.last_command_time_s < 0.05 + 0.1
+        assert fake.duty_history[-1].time_s - fake.last_command_time_s < 0.05 + FAKE_THREAD_SLACK_S
 
 
 def test_fake_counts_corrupted_frames_and_ignores_them(fake):
@@ -174,7 +186,7 @@ def test_fake_fault_injection_garbage_corruption_silence(fake):
         t0 = time.monotonic()
         link.write(p.encode(p.HelloRequest(), 1))
         handshake(link, dec)
-        assert time.monotonic() - t0 >= 0.15
+        assert time.monotonic() - t0 >= DELAYED_ANSWER_MIN_S
 
 
 # ------------------------------------------------------------------ the rig plant in the fakes
@@ -195,10 +207,11 @@ def test_released_motors_are_back_driven_unless_the_gear_is_self_locking():
         plant.set_tensions_n(12.0, 3.0)
         plant.step(1.0)                                 # duty 0: released
     assert free.tensions_n[0] < 0.5 * 12.0
-    np.testing.assert_allclose(locked.tensions_n, [12.0, 3.0], atol=1e-9)
+    np.testing.assert_allclose(locked.tensions_n, [12.0, 3.0], atol=SELF_LOCK_HOLD_N)
     locked.set_duty(0.0, 0.3)                           # a self-locking gear still pulls ...
     locked.step(3.0)
-    assert locked.tensions_n[1] == pytest.approx(0.3 * locked.params.stall_tension_n, rel=1e-3)
+    assert locked.tensions_n[1] == pytest.approx(0.3 * locked.params.stall_tension_n,
+                                                 rel=SELF_LOCK_STALL_REL)
     assert locked.tensions_n[0] > 12.0                  # ... and the held tendon takes the bend
     locked.set_duty(-0.2, -0.2)                         # and unwinds under a negative duty
     locked.step(2.0)
@@ -249,7 +262,7 @@ def test_pmx_amplifier_against_the_fake_server():
         t0 = time.monotonic()
         with pytest.raises(PmxError, match="no answer"):
             amp.read_raw()
-        assert time.monotonic() - t0 < 2.0
+        assert time.monotonic() - t0 < PMX_TIMEOUT_RETURN_S
         with pytest.raises(PmxError, match="refused"):
             server.silent = False
             PmxAmplifier(server.url, setup_commands=["bogus"]).open()

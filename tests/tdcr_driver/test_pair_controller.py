@@ -10,6 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from support.tolerances import (
+    CLOCK_ROUND_OFF_S,
+    ROUND_OFF_ABS,
+    SENSOR_NOISE_N,
+    SETTLE_BAND_N,
+    SETTLE_S,
+    STEP_OVERSHOOT_PCT,
+)
 
 from tdcr_driver.pi_controller import PIGains, TensionPairPI, TensionPI
 from tdcr_driver.plant import RigParams, RigPlant
@@ -32,8 +40,9 @@ def test_equal_mode_gains_are_two_independent_per_tendon_pis():
         dt = rng.uniform(0.01, 0.1)
         d = pair.update(sp, me, dt)
         ref = [pi.update(s, m, dt) for pi, s, m in zip(singles, sp, me, strict=True)]
-        assert d == pytest.approx(ref, abs=1e-12)
-        assert pair.integrators == pytest.approx([pi.integrator for pi in singles], abs=1e-12)
+        assert d == pytest.approx(ref, abs=ROUND_OFF_ABS)
+        assert pair.integrators == pytest.approx([pi.integrator for pi in singles],
+                                                 abs=ROUND_OFF_ABS)
 
 
 def test_modal_law_by_hand():
@@ -105,7 +114,7 @@ def coupled_step(gains: PIGains, before, after, hold_s=3.0, record_s=4.0, rate_h
     plant, pair = RigPlant(RigParams(), seed=1), TensionPairPI(gains)
     dt, reading, t, next_ctrl, out = 1.0 / rate_hz, plant.measure(), 0.0, 0.0, []
     while t < hold_s + record_s:
-        if t >= next_ctrl - 1e-9:
+        if t >= next_ctrl - CLOCK_ROUND_OFF_S:
             plant.set_duty(*pair.update(before if t < hold_s else after, reading, dt))
             next_ctrl += dt
         plant.step(0.01)
@@ -115,7 +124,7 @@ def coupled_step(gains: PIGains, before, after, hold_s=3.0, record_s=4.0, rate_h
     return np.array(out)
 
 
-def settling_time(t, y, target, window_s=0.5, band_n=0.1):
+def settling_time(t, y, target, window_s=0.5, band_n=SETTLE_BAND_N):
     """When the moving mean over ``window_s`` enters +-band_n for good (s after the step)."""
     after = t >= 0
     t, y = t[after], y[after]
@@ -133,9 +142,10 @@ def test_coupled_step_settles_with_the_configured_gains_and_not_per_tendon():
     assert g.differential[0] > 3 * g.kp  # the configuration does split the modes
     r = coupled_step(g, (2.0, 2.0), (15.0, 2.0))
     t = r[:, 0]
-    assert settling_time(t, r[:, 1], 15.0) <= 2.0
-    assert settling_time(t, r[:, 2], 2.0) <= 2.0
-    assert np.max(r[t >= 0, 1]) <= 15.0 + 0.05 * 13.0 + 3 * 0.05  # 5 % (+ 3 sigma noise)
+    assert settling_time(t, r[:, 1], 15.0) <= SETTLE_S
+    assert settling_time(t, r[:, 2], 2.0) <= SETTLE_S
+    assert np.max(r[t >= 0, 1]) <= (15.0 + STEP_OVERSHOOT_PCT / 100 * 13.0
+                                    + 3 * SENSOR_NOISE_N)  # 5 % (+ 3 sigma noise)
     # the same loop with per-tendon gains (the differential mode as slow as the common one)
     per_tendon = PIGains(kp=g.kp, ki=g.ki, feed_forward=g.feed_forward,
                          duty_min=g.duty_min, duty_max=g.duty_max,

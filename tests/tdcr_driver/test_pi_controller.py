@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from support.tolerances import FIRST_ORDER_SETTLED_N, STEP_OVERSHOOT_FACTOR, T_BP_DECIMALS_ABS_N
 
 from tdcr_driver.pi_controller import PIGains, SetpointValidator, TensionPI
 from tdcr_model.design import preset
@@ -43,8 +44,8 @@ def test_closed_loop_reaches_setpoint_without_overshoot_on_first_order_plant():
     for _ in range(100):
         t = plant(pi.update(10.0, t, DT), DT)
         trace.append(t)
-    assert trace[-1] == pytest.approx(10.0, abs=1e-3)
-    assert max(trace) <= 10.0 * 1.05
+    assert trace[-1] == pytest.approx(10.0, abs=FIRST_ORDER_SETTLED_N)
+    assert max(trace) <= 10.0 * STEP_OVERSHOOT_FACTOR
 
 
 def test_output_saturation_and_anti_windup():
@@ -127,7 +128,7 @@ def test_validator_rejects_and_keeps_the_last_good_setpoint(t1, t2, needle):
 
 
 def test_validator_total_margin_and_allow_beyond_critical():
-    assert T_BP == pytest.approx(22.043, abs=1e-3)
+    assert T_BP == pytest.approx(22.043, abs=T_BP_DECIMALS_ABS_N)
     v = SetpointValidator(T_BP)
     assert v.validate(10.0, 0.95 * T_BP - 10.0 - 1e-9).accepted
     assert not v.validate(10.0, 0.95 * T_BP - 10.0 + 1e-3).accepted
