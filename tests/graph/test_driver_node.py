@@ -19,14 +19,24 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 from support.driver import TIMEOUT_S, RosClient, diag_value, start_driver, wait_until
 from support.processes import stop
+from support.tolerances import (
+    ADC_QUANTISED_MEAN_N,
+    ADC_SINGLE_READING_N,
+    COMMAND_TIMEOUT_EARLIEST_S,
+    DRIVER_STREAM_FRACTION_MIN,
+    NOISY_MEAN_N,
+    PERIOD_REL,
+    SLACK_S,
+    STAMP_LAG_MAX_S,
+    UNPLUG_ERROR_S,
+    WATCHDOG_JITTER_S,
+)
 
 from tdcr_driver import protocol as p
 from tdcr_driver.fakes.arduino import FakeArduino
 from tdcr_driver.fakes.pmx import FakePmxServer
 from tdcr_driver.fakes.shared_plant import SharedRigPlant
 from tdcr_driver.plant import MotorParams, RigParams, RigPlant
-
-SLACK_S = 0.25   # added to the timing bounds (a shared, noisy VM)
 
 
 def holding_plant(t1: float = 0.0, t2: float = 0.0) -> SharedRigPlant:
@@ -115,22 +125,23 @@ def test_tensions_arrive_with_names_units_stamps_at_the_rate(make_rig, rate_hz):
     t0 = time.monotonic()
     time.sleep(2.0)
     msgs = rig.client.rec.tensions_since(t0)
-    assert len(msgs) >= 0.7 * 2.0 * rate_hz
+    assert len(msgs) >= DRIVER_STREAM_FRACTION_MIN * 2.0 * rate_hz
     for r in msgs:
         assert list(r.msg.name) == ["tendon_1", "tendon_2"]
         assert len(r.msg.effort) == 2 and not r.msg.position and not r.msg.velocity
     # effort in N: the fake ADC's 18 counts/N and 102 counts at 0 N, 10-bit steps, 0.05 N noise
     t1 = statistics.fmean(r.msg.effort[0] for r in msgs)
     t2 = statistics.fmean(r.msg.effort[1] for r in msgs)
-    assert t1 == pytest.approx(12.0, abs=0.15) and t2 == pytest.approx(3.0, abs=0.15)
+    assert (t1 == pytest.approx(12.0, abs=ADC_QUANTISED_MEAN_N)
+            and t2 == pytest.approx(3.0, abs=ADC_QUANTISED_MEAN_N))
     # stamps: increasing, at the sensor rate, at measurement time (just before reception)
     stamps = [r.msg.header.stamp.sec + 1e-9 * r.msg.header.stamp.nanosec for r in msgs]
     assert all(b > a for a, b in itertools.pairwise(stamps))
     period = statistics.median(b - a for a, b in itertools.pairwise(stamps))
     print(f"rate {rate_hz} Hz: median stamp period {period * 1e3:.2f} ms, {len(msgs)} msgs")
-    assert period == pytest.approx(1.0 / rate_hz, rel=0.2)
+    assert period == pytest.approx(1.0 / rate_hz, rel=PERIOD_REL)
     lag = statistics.median(time.time() - s for s in stamps[-5:])
-    assert lag < 2.0  # wall-clock stamps of this moment, not device time
+    assert lag < STAMP_LAG_MAX_S  # wall-clock stamps of this moment, not device time
 
 
 def test_commands_reach_the_fake_motors(make_rig):
@@ -155,7 +166,7 @@ def test_command_timeout_commands_release(make_rig):
     dt = change.time_s - last_sent
     print(f"command timeout: released {dt * 1e3:.0f} ms after the last command")
     assert change.reason == "release"           # the driver's RELEASE, not the watchdog
-    assert 0.1 < dt < 0.15 + SLACK_S
+    assert COMMAND_TIMEOUT_EARLIEST_S < dt < 0.15 + SLACK_S
     st = rig.diag(lambda s: int(diag_value(s, "command timeouts")) >= 1)
     assert st is not None
 
@@ -199,7 +210,7 @@ def test_unplug_reports_error_and_replug_recovers(make_rig):
     err = rig.diag(lambda s: s.level == s.ERROR, since=t0, timeout_s=5.0)
     assert err is not None
     print(f"unplug: ERROR on /diagnostics after {(err.time_s - t0) * 1e3:.0f} ms")
-    assert err.time_s - t0 < 0.2 + SLACK_S
+    assert err.time_s - t0 < UNPLUG_ERROR_S + SLACK_S
     assert diag_value(err.msg.status[0], "link state") == "disconnected"
     time.sleep(1.0)
     t1 = time.monotonic()
@@ -241,7 +252,7 @@ def test_firmware_watchdog_releases_when_commands_stop_arriving(make_rig):
     (trip,) = [c for c in rig.fake.history_since(t0) if c.reason == "watchdog"]
     wd = trip.time_s - rig.fake.last_command_time_s
     print(f"watchdog: released {wd * 1e3:.0f} ms after the last valid command")
-    assert 0.2 <= wd <= 0.2 + 0.05 + SLACK_S
+    assert 0.2 <= wd <= 0.2 + WATCHDOG_JITTER_S + SLACK_S
     assert rig.fake.watchdog_trips == trips + 1
     rig.fake.deaf = False
     assert rig.motors_apply((1228, 1228))
@@ -340,23 +351,24 @@ def test_tare_zeroes_the_offsets(make_rig):
     rig = make_rig("adc.offset_counts:=[150.0, 60.0]", "tare_samples:=20")
     rig.wait_streaming(30)
     before = rig.client.rec.tensions[-1].msg.effort
-    assert before[0] == pytest.approx(-48 / 18, abs=0.2)
-    assert before[1] == pytest.approx(42 / 18, abs=0.2)
+    assert before[0] == pytest.approx(-48 / 18, abs=ADC_SINGLE_READING_N)
+    assert before[1] == pytest.approx(42 / 18, abs=ADC_SINGLE_READING_N)
     res = rig.client.call(rig.client.tare, Trigger.Request())
     assert res.success, res.message
     t0 = time.monotonic()
     assert wait_until(lambda: len(rig.client.rec.tensions_since(t0)) >= 20, 5.0)
     after = rig.client.rec.tensions_since(t0)
     for k in range(2):
-        assert statistics.fmean(r.msg.effort[k] for r in after) == pytest.approx(0.0, abs=0.1)
+        assert statistics.fmean(r.msg.effort[k] for r in after) == pytest.approx(
+            0.0, abs=NOISY_MEAN_N)
 
 
 def test_pmx_backend_over_tcp(make_rig):
     rig = make_rig(plant=holding_plant(7.5, 2.5), pmx=True)
     rig.wait_streaming(20)
     msgs = rig.client.rec.tensions[-10:]
-    assert statistics.fmean(r.msg.effort[0] for r in msgs) == pytest.approx(7.5, abs=0.1)
-    assert statistics.fmean(r.msg.effort[1] for r in msgs) == pytest.approx(2.5, abs=0.1)
+    assert statistics.fmean(r.msg.effort[0] for r in msgs) == pytest.approx(7.5, abs=NOISY_MEAN_N)
+    assert statistics.fmean(r.msg.effort[1] for r in msgs) == pytest.approx(2.5, abs=NOISY_MEAN_N)
     assert rig.pmx.queries >= 20
     # a dropped TCP link: reconnects and resumes
     rig.pmx.drop_connections()

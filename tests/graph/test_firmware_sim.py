@@ -29,6 +29,17 @@ from support.driver import (
     wait_until,
 )
 from support.processes import ROOT, stop
+from support.tolerances import (
+    ADC_COUNT_EXACT_N,
+    ADC_ZERO_N,
+    DRIVER_RECOVERY_S,
+    HARNESS_ADC_FRAMES_MIN,
+    HARNESS_TIME_RATIO_MAX,
+    HARNESS_TIME_RATIO_MIN,
+    RESET_TIMING_SLACK_S,
+    WATCHDOG_EARLIEST_MS,
+    WATCHDOG_LATEST_MS,
+)
 
 from tdcr_driver import protocol as p
 
@@ -190,7 +201,7 @@ def test_reset_on_open_hello_and_watchdog_release(build, tmp_path):
             assert hello is not None and hello.protocol_version == p.PROTOCOL_VERSION
             assert hello.watchdog_ms == 200
             (reset,) = uno.events("RESET")
-            assert reset.time_s - t_open >= RESET_DELAY_MS * 1e-3 - 0.05
+            assert reset.time_s - t_open >= RESET_DELAY_MS * 1e-3 - RESET_TIMING_SLACK_S
             assert uno.motor(1) is None or uno.motor(1)[0] == "RELEASE"
             adc = host.wait_for(p.AdcReading)
             assert (adc.counts_1, adc.counts_2) == (102, 204)
@@ -210,7 +221,7 @@ def test_reset_on_open_hello_and_watchdog_release(build, tmp_path):
             dt_ms = (t_release - t_rx) * 1e3
             print(f"firmware watchdog: both motors released {dt_ms:.1f} ms after the last command "
                   f"reached the MCU ({(t_release - last) * 1e3:.1f} ms after the host sent it)")
-            assert 150.0 <= dt_ms <= 250.0
+            assert WATCHDOG_EARLIEST_MS <= dt_ms <= WATCHDOG_LATEST_MS
             status = host.wait_for(p.Status, pred=lambda s: s.watchdog_trips >= 1)
             assert status is not None and status.flags & p.StatusFlag.WATCHDOG_TRIPPED
             assert status.flags & p.StatusFlag.MOTORS_RELEASED and status.watchdog_trips >= 1
@@ -283,7 +294,7 @@ def test_driver_handshake_tensions_and_pca9685_writes(rig):
     # the ADC's 102/204 counts through the default calibration (102 counts offset, 1/18 N)
     msg = rig.client.rec.tensions[-1].msg
     assert list(msg.name) == ["tendon_1", "tendon_2"]
-    assert abs(msg.effort[0]) < 1e-6 and abs(msg.effort[1] - 102 / 18.0) < 0.01
+    assert abs(msg.effort[0]) < ADC_ZERO_N and abs(msg.effort[1] - 102 / 18.0) < ADC_COUNT_EXACT_N
 
     # the shield's start-up: prescaler for 1600 Hz, then auto-increment
     writes = [(e.fields["reg"], e.fields["data"]) for e in uno.events("I2C")]
@@ -326,7 +337,7 @@ def test_firmware_releases_when_the_host_goes_silent(rig):
     dt_ms = (t_release - t_rx) * 1e3
     print(f"driver killed: firmware released both motors {dt_ms:.1f} ms after the last "
           f"command reached it ({(t_release - t_kill) * 1e3:.1f} ms after the kill)")
-    assert 150.0 <= dt_ms <= 250.0
+    assert WATCHDOG_EARLIEST_MS <= dt_ms <= WATCHDOG_LATEST_MS
     assert not uno.events("RESET", t_kill), "closing the port must not reset the board"
 
 
@@ -339,10 +350,10 @@ def test_port_reopen_resets_the_board_and_the_driver_recovers(rig):
     rig.wait_streaming(since=t0 + 0.2, count=20)
     dt = rig.client.rec.tensions_since(t0 + 0.2)[0].time_s - t0
     print(f"driver recovered {dt:.2f} s after the unplug")
-    assert dt < 5.0 + RESET_DELAY_MS * 1e-3
+    assert dt < DRIVER_RECOVERY_S + RESET_DELAY_MS * 1e-3
     opens, resets = uno.events("OPEN", t0), uno.events("RESET", t0)
     assert len(opens) >= 1 and len(resets) >= 1
-    assert resets[0].time_s >= opens[0].time_s + RESET_DELAY_MS * 1e-3 - 0.05
+    assert resets[0].time_s >= opens[0].time_s + RESET_DELAY_MS * 1e-3 - RESET_TIMING_SLACK_S
 
     # and commands reach the motors again
     t1 = time.monotonic()
@@ -396,6 +407,6 @@ def test_harness_paces_to_wall_clock(uno):
         (t_a, us_a), (t_b, us_b) = adc[0], adc[-1]
         ratio = ((us_b - us_a) * 1e-6) / (t_b - t_a)
         print(f"emulated/wall time: {ratio:.4f} over {t_b - t_a:.2f} s, {len(adc)} ADC frames")
-        assert 0.9 <= ratio <= 1.1
-        assert len(adc) >= 150            # 100 Hz default sample period
+        assert HARNESS_TIME_RATIO_MIN <= ratio <= HARNESS_TIME_RATIO_MAX
+        assert len(adc) >= HARNESS_ADC_FRAMES_MIN            # 100 Hz default sample period
 

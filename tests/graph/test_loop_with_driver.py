@@ -12,6 +12,14 @@ import pytest
 from std_srvs.srv import SetBool, Trigger
 from support.loop_probe import RUNNING, TIMEOUT_S, assess, running, step_response
 from support.processes import config, start_node
+from support.tolerances import (
+    ESTOP_AT_MOTORS_S,
+    FAKE_OVERSHOOT_PCT,
+    PRETENSION_ABS_N,
+    SETTLE_S,
+    STEADY_STD_N,
+    TRUE_TENSION_ABS_N,
+)
 
 from tdcr_driver.fakes.arduino import FakeArduino
 from tdcr_driver.fakes.shared_plant import SharedRigPlant
@@ -53,19 +61,12 @@ def test_wiring_check_passes_and_the_pretension_is_held_at_the_motors(loop):
     t0 = time.monotonic()
     probe.spin(1.0)
     t1, t2 = fake.plant.tensions_n()
-    assert abs(t1 - 1.0) < 0.3 and abs(t2 - 1.0) < 0.3, (t1, t2)
+    assert abs(t1 - 1.0) < PRETENSION_ABS_N and abs(t2 - 1.0) < PRETENSION_ABS_N, (t1, t2)
     # holding a tension needs a pulling duty on this plant: on average over the second (the
     # PI's duty moves with the 0.05 N sensor noise around the holding duty, so one instant
     # may dip below zero)
     d1, d2 = _mean_duties(fake, t0, time.monotonic())
     assert d1 > 0 and d2 > 0, (d1, d2)
-
-
-#: The fake's plant is the rig plant the gains are tuned on (the simulator's), but the loop
-#: runs through the real driver, a pty and two more processes on a shared machine: its
-#: latency varies from run to run, and so does the overshoot of the 0.1 s mean (1-7 % measured
-#: here, settling in 0.8-1.2 s), so the overshoot bound here is 10 %.
-FAKE_OVERSHOOT_PCT = 10.0
 
 
 def test_step_both_1_to_10_through_the_driver(loop):
@@ -75,11 +76,12 @@ def test_step_both_1_to_10_through_the_driver(loop):
         settle, over, std = assess(t, y[:, j], 1.0, 10.0)
         print(f"tendon {j + 1}: settles in {settle:.2f} s, overshoot {over:.1f} %, "
               f"std {std:.3f} N")
-        assert settle <= 2.0, f"tendon {j + 1} settles in {settle:.2f} s"
+        assert settle <= SETTLE_S, f"tendon {j + 1} settles in {settle:.2f} s"
         assert over <= FAKE_OVERSHOOT_PCT, f"tendon {j + 1} overshoot {over:.1f} %"
-        assert std <= 0.1
+        assert std <= STEADY_STD_N
     true = fake.plant.tensions_n()
-    assert true[0] == pytest.approx(10.0, abs=0.3) and true[1] == pytest.approx(10.0, abs=0.3)
+    assert (true[0] == pytest.approx(10.0, abs=TRUE_TENSION_ABS_N)
+            and true[1] == pytest.approx(10.0, abs=TRUE_TENSION_ABS_N))
 
 
 def test_emergency_stop_releases_the_fake_motors_until_re_enabled(loop):
@@ -95,7 +97,7 @@ def test_emergency_stop_releases_the_fake_motors_until_re_enabled(loop):
         released = [c for c in fake.history_since(t0) if (c.duty_1, c.duty_2) == (0, 0)]
     assert released, "the fake motors were not released"
     print(f"release at the motors {1e3 * (released[0].time_s - t0):.1f} ms after the call")
-    assert released[0].time_s - t0 < 0.5
+    assert released[0].time_s - t0 < ESTOP_AT_MOTORS_S
     probe.spin(1.0)
     assert fake.applied_duties == (0, 0)
     assert [c for c in fake.history_since(released[0].time_s)

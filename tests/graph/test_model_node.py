@@ -17,6 +17,15 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from support.processes import ROOT, config, start, stop_all
+from support.tolerances import (
+    MODEL_NODE_LATENCY_S,
+    NEWTON_ABS,
+    NODE_VS_CORE_ABS,
+    NODE_VS_CORE_REL,
+    NODE_VS_CORE_STATE_ABS,
+    PAPER_DIGITS_REL,
+    T_BP_DECIMALS_ABS_N,
+)
 
 from tdcr_model.critical import critical_tension
 from tdcr_model.design import preset
@@ -81,10 +90,10 @@ def test_forward_statics_matches_the_core(client, use, t1, t2):
     ref = forward_statics(design, t1, t2)
     cfg = res.configuration
     assert cfg.header.frame_id == "tdcr_base"
-    assert cfg.tip.position.x == pytest.approx(ref.tip.x, abs=1e-9)
-    assert cfg.tip.position.y == pytest.approx(ref.tip.y, abs=1e-9)
-    assert cfg.tip_angle == pytest.approx(ref.tip.theta, abs=1e-9)
-    np.testing.assert_allclose(cfg.shooting_state, ref.x, atol=1e-7)
+    assert cfg.tip.position.x == pytest.approx(ref.tip.x, abs=NODE_VS_CORE_ABS)
+    assert cfg.tip.position.y == pytest.approx(ref.tip.y, abs=NODE_VS_CORE_ABS)
+    assert cfg.tip_angle == pytest.approx(ref.tip.theta, abs=NODE_VS_CORE_ABS)
+    np.testing.assert_allclose(cfg.shooting_state, ref.x, atol=NODE_VS_CORE_STATE_ABS)
     assert cfg.stability_evaluated and cfg.stable == stability(design, ref).stable
     assert len(cfg.backbone) == 20 * design.num_disks + 1
 
@@ -96,9 +105,9 @@ def test_inverse_statics_matches_the_core(client):
     res = call(client, "inverse_statics", req)
     assert res.success and res.feasible, res.message
     ref = inverse_statics(d, -math.pi / 4, 13.0)
-    assert res.tension_1 == pytest.approx(ref.t1, abs=1e-9)
-    assert res.tension_2 == pytest.approx(ref.t2, abs=1e-9)
-    assert res.configuration.tip_angle == pytest.approx(-math.pi / 4, abs=1e-9)
+    assert res.tension_1 == pytest.approx(ref.t1, abs=NODE_VS_CORE_ABS)
+    assert res.tension_2 == pytest.approx(ref.t2, abs=NODE_VS_CORE_ABS)
+    assert res.configuration.tip_angle == pytest.approx(-math.pi / 4, abs=NODE_VS_CORE_ABS)
     # infeasible: answered, not raised
     res = call(client, "inverse_statics", InverseStatics.Request(
         use_design=True, design=design_msg(d), tip_angle=-math.pi / 4, total_tension=4.0))
@@ -110,8 +119,8 @@ def test_stability_service(client):
     assert res.success, res.message
     assert res.stable is False  # straight, beyond T_BP
     assert res.critical_tension_found
-    assert res.critical_tension_numeric == pytest.approx(22.04, rel=1e-3)
-    assert res.stability_margin == pytest.approx(22.043 - 24.0, abs=1e-3)
+    assert res.critical_tension_numeric == pytest.approx(22.04, rel=PAPER_DIGITS_REL)
+    assert res.stability_margin == pytest.approx(22.043 - 24.0, abs=T_BP_DECIMALS_ABS_N)
     assert len(res.determinant) == 40
     d = preset("paper-1disk")
     res = call(client, "stability", Stability.Request(
@@ -121,7 +130,7 @@ def test_stability_service(client):
     res = call(client, "stability", Stability.Request(tension_1=5.0, tension_2=5.0,
                                                       tip_force=_vec(0.0, -1.0)))
     ref = critical_tension(preset("paper-2disk"), axial_tip_force=1.0)
-    assert res.critical_tension_numeric == pytest.approx(ref.numeric, abs=1e-9)
+    assert res.critical_tension_numeric == pytest.approx(ref.numeric, abs=NODE_VS_CORE_ABS)
     assert res.critical_tension_numeric < 22.0
     res = call(client, "stability", Stability.Request(tension_1=5.0, tension_2=5.0,
                                                       tip_force=_vec(0.0, -2.0)))
@@ -142,8 +151,8 @@ def test_tip_stiffness_service(client):
     res = call(client, "tip_stiffness", req)
     assert res.success, res.message
     ref = tip_stiffness_at(d, theta_d=-math.pi / 4, total_tension=13.0)
-    assert res.kyy == pytest.approx(ref.kyy, rel=1e-9)
-    np.testing.assert_allclose(res.compliance, ref.compliance.ravel(), rtol=1e-9)
+    assert res.kyy == pytest.approx(ref.kyy, rel=NODE_VS_CORE_REL)
+    np.testing.assert_allclose(res.compliance, ref.compliance.ravel(), rtol=NODE_VS_CORE_REL)
     req.mode = TipStiffness.Request.MODE_HELD_ANGLE
     held = call(client, "tip_stiffness", req)
     assert held.success and held.kyy > res.kyy
@@ -209,8 +218,8 @@ def test_measured_tensions_give_path_and_margin(client):
     assert got["margin"], "the new measurement was not answered"
     m = got["margin"][-1]
     assert (m.header.stamp.sec, m.header.stamp.nanosec) == (stamp.sec, stamp.nanosec)
-    assert latency < 0.5
-    assert m.converged and m.margin == pytest.approx(22.043 - 24.0, abs=1e-3)
+    assert latency < MODEL_NODE_LATENCY_S
+    assert m.converged and m.margin == pytest.approx(22.043 - 24.0, abs=T_BP_DECIMALS_ABS_N)
     assert m.stable is False  # straight beyond T_BP: the criterion, not just the margin
     t0 = time.monotonic()
     while not got["path"] and time.monotonic() - t0 < 2.0:
@@ -218,8 +227,8 @@ def test_measured_tensions_give_path_and_margin(client):
     path = got["path"][-1]
     assert path.header.frame_id == "tdcr_base"
     xs = [p.pose.position.x for p in path.poses]
-    assert max(abs(v) for v in xs) < 1e-9  # straight
-    assert path.poses[-1].pose.position.y == pytest.approx(0.4, abs=1e-9)
+    assert max(abs(v) for v in xs) < NEWTON_ABS  # straight
+    assert path.poses[-1].pose.position.y == pytest.approx(0.4, abs=NEWTON_ABS)
     # a bent, stable prediction
     send(8.0, 0.0)
     t0 = time.monotonic()

@@ -30,6 +30,7 @@ from support.recording import (
     Counter,
     sequence_number,
 )
+from support.tolerances import PERIOD_REL, RECORDED_FRACTION_MIN, REPLAY_SPAN_ABS_S, REPLAY_SPAN_REL
 
 from tdcr_msgs_py.msg import SofteningState
 from tdcr_softening.bag import (
@@ -107,7 +108,7 @@ def test_bag_holds_every_message_the_independent_subscriber_got(recording):
         assert in_bag == sorted(in_bag), f'{topic}: out of order'
         first, last = in_bag[0], in_bag[-1]
         # rates 100/20/10 Hz over RECORD_S (timers on a noisy VM: allow a third less)
-        assert len(in_bag) >= 0.66 * RECORD_S * {'/tdcr/tendon_tensions': 100,
+        assert len(in_bag) >= RECORDED_FRACTION_MIN * RECORD_S * {'/tdcr/tendon_tensions': 100,
                                                '/tdcr/motor_commands': 20,
                                                '/tdcr/softening/state': 10}[topic]
         assert in_bag == list(range(first, last + 1)), f'{topic}: gaps in the bag'
@@ -128,7 +129,7 @@ def test_messages_deserialise_with_their_content(recording):
     assert stamps == sorted(stamps)
     assert contents.start_ns <= stamps[0] and stamps[-1] <= contents.end_ns
     mean_period = (stamps[-1] - stamps[0]) / (len(stamps) - 1) * 1e-9
-    assert mean_period == pytest.approx(0.01, rel=0.2)
+    assert mean_period == pytest.approx(0.01, rel=PERIOD_REL)
 
 
 def test_qos_and_type_hashes_are_the_graphs(recording):
@@ -196,7 +197,8 @@ def test_replay_publishes_the_bag_back(recording, ros_context):
         times = counter.times('/tdcr/tendon_tensions')
         stamps = [t for t, _ in read_bag(recording['bag']).messages['/tdcr/tendon_tensions']]
         span_bag = (stamps[-1] - stamps[0]) * 1e-9
-        assert times[-1] - times[0] == pytest.approx(span_bag / 2, rel=0.3, abs=0.3)
+        assert times[-1] - times[0] == pytest.approx(span_bag / 2, rel=REPLAY_SPAN_REL,
+                                                     abs=REPLAY_SPAN_ABS_S)
         assert f'{sum(contents.counts.values())} messages' in out
     finally:
         counter.close()

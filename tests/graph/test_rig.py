@@ -11,6 +11,7 @@ from importlib import metadata
 from pathlib import Path
 
 import pytest
+from support.tolerances import PRINTED_4F_ABS, RIG_PREDICTED_K_REL, RIG_TIP_ANGLE_DEG
 
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
@@ -48,10 +49,12 @@ def _check_demo(p, tmp_path):
     row = out.strip().splitlines()[-1].split()
     theta_d, k_cmd, k_pred = float(row[0]), float(row[1]), float(row[2])
     theta_meas, err_deg = float(row[7]), float(row[8])
-    assert theta_d == pytest.approx(-math.pi / 4, abs=1e-4)
-    assert k_pred == pytest.approx(k_cmd, rel=0.02)  # the model's stiffness at the chosen T_d
+    assert theta_d == pytest.approx(-math.pi / 4, abs=PRINTED_4F_ABS)
+    # the model's stiffness at the chosen T_d
+    assert k_pred == pytest.approx(k_cmd, rel=RIG_PREDICTED_K_REL)
     assert k_cmd == 10.0
-    assert abs(err_deg) < 1.0, out  # simulated tip angle averaged over 2 s, friction off
+    # simulated tip angle averaged over 2 s, friction off
+    assert abs(err_deg) < RIG_TIP_ANGLE_DEG, out
     assert math.isfinite(theta_meas)
     # the run was recorded and the bag is readable
     from tdcr_softening.bag import read_bag

@@ -14,6 +14,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from support.processes import config, start, stop
+from support.tolerances import LIMIT_REL, PLANNED_TOTAL_ABS_N, TENSION_ROUND_OFF_N
 
 from tdcr_model.design import preset
 from tdcr_msgs_py.msg import SofteningCommand, SofteningState
@@ -78,7 +79,7 @@ def _set_controller_margin(graph, margin):
 def _limit_is(graph, margin):
     got = graph[3]
     return bool(got["state"]) and "tension_controller" in got["state"][-1].limit_source and \
-        got["state"][-1].total_tension_limit == pytest.approx(margin * T_BP, rel=1e-9)
+        got["state"][-1].total_tension_limit == pytest.approx(margin * T_BP, rel=LIMIT_REL)
 
 
 def test_softening_follows_the_controllers_margin_and_rejects_above_it(graph):
@@ -89,8 +90,8 @@ def test_softening_follows_the_controllers_margin_and_rejects_above_it(graph):
     res = _call(ex, cmd, SetSofteningCommand.Request(command=SofteningCommand(
         tip_angle=THETA, mode=SofteningCommand.MODE_TOTAL_TENSION, total_tension=18.0)))
     assert res.success, res.message
-    _wait(ex, lambda: got["sp"] and sum(got["sp"][-1]) == pytest.approx(18.0, abs=1e-6),
-          what="setpoints at T_d = 18 N")
+    _wait(ex, lambda: got["sp"] and sum(got["sp"][-1]) == pytest.approx(
+        18.0, abs=PLANNED_TOTAL_ABS_N), what="setpoints at T_d = 18 N")
 
     # the controller's margin lowered live: the softening node's limit follows
     got["sp"].clear()
@@ -100,11 +101,12 @@ def test_softening_follows_the_controllers_margin_and_rejects_above_it(graph):
     # the active command (18 N) is now beyond it: said so, and re-planned to the limit
     _wait(ex, lambda: "re-planned" in got["state"][-1].message, what="the re-plan message")
     assert "beyond the new limit" in got["state"][-1].message
-    _wait(ex, lambda: got["sp"] and sum(got["sp"][-1]) == pytest.approx(limit, abs=1e-6),
-          timeout=20.0, what="setpoints at the new limit")
+    _wait(ex, lambda: got["sp"] and sum(got["sp"][-1]) == pytest.approx(
+        limit, abs=PLANNED_TOTAL_ABS_N), timeout=20.0, what="setpoints at the new limit")
     totals = [sum(sp) for sp in got["sp"]]
-    assert max(totals) <= 18.0 + 1e-6  # down from where it was, never up across the limit
-    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(totals))  # monotone down
+    # down from where it was, never up across the limit
+    assert max(totals) <= 18.0 + PLANNED_TOTAL_ABS_N
+    assert all(b <= a + TENSION_ROUND_OFF_N for a, b in itertools.pairwise(totals))  # monotone down
 
     # a command above the new limit is rejected with the achievable range
     res = _call(ex, cmd, SetSofteningCommand.Request(command=SofteningCommand(

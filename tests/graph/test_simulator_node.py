@@ -18,6 +18,17 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool
 from support.processes import config, start_node, stop, stop_all
+from support.tolerances import (
+    FAST_SIM_RATIO_MAX,
+    FAST_SIM_RATIO_MIN,
+    NOISE_STD_MAX_N,
+    NOISE_STD_MIN_N,
+    NOISY_MEAN_N,
+    RESAMPLED_BACKBONE_ABS,
+    SIM_RATE_MAX_HZ,
+    SIM_RATE_MIN_HZ,
+    SIM_STAMP_LAG_S,
+)
 
 from tdcr_driver.plant import RigParams
 
@@ -82,13 +93,13 @@ def test_tensions_like_the_driver_and_the_stall_tension(simulator):
     assert list(msgs[-1].name) == ["tendon_1", "tendon_2"]
     assert len(msgs[-1].effort) == 2
     rate = (len(times) - 1) / (times[-1] - times[0])
-    assert 60.0 < rate < 130.0  # 100 Hz, wall clock, loaded machine
+    assert SIM_RATE_MIN_HZ < rate < SIM_RATE_MAX_HZ  # 100 Hz, wall clock, loaded machine
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in msgs]
-    assert abs(stamps[-1] - time.time()) < 1.0 and np.all(np.diff(stamps) > 0)
+    assert abs(stamps[-1] - time.time()) < SIM_STAMP_LAG_S and np.all(np.diff(stamps) > 0)
     last = np.array([m.effort for m in msgs[-50:]])
     ref = 0.1 * RigParams().stall_tension_n  # equal duties: straight robot, stall tension
-    np.testing.assert_allclose(last.mean(axis=0), [ref, ref], atol=0.1)
-    assert 0.02 < last[:, 0].std() < 0.1  # sensor noise ~0.05 N
+    np.testing.assert_allclose(last.mean(axis=0), [ref, ref], atol=NOISY_MEAN_N)
+    assert NOISE_STD_MIN_N < last[:, 0].std() < NOISE_STD_MAX_N  # sensor noise ~0.05 N
 
 
 def test_shape_and_tip_bend_towards_tendon_1_and_the_weight_pulls_down(simulator):
@@ -98,7 +109,7 @@ def test_shape_and_tip_bend_towards_tendon_1_and_the_weight_pulls_down(simulator
     path = probe.paths[-1]
     assert path.header.frame_id == "tdcr_base"
     tip = probe.tips[-1].pose.position
-    assert path.poses[-1].pose.position.x == pytest.approx(tip.x, abs=1e-9)
+    assert path.poses[-1].pose.position.x == pytest.approx(tip.x, abs=RESAMPLED_BACKBONE_ABS)
     assert tip.x > 0.01  # pulling tendon 1 bends towards +x0
     assert probe.hang.wait_for_service(timeout_sec=TIMEOUT_S)
     fut = probe.hang.call_async(SetBool.Request(data=True))
@@ -133,7 +144,8 @@ def test_faster_than_real_time_with_clock(ros_context):
         wall = time.monotonic() - t0
         last = probe.clock[-1].clock
         sim = (last.sec - first.sec) + 1e-9 * (last.nanosec - first.nanosec)
-        assert 1.2 * wall < sim <= 3.2 * wall  # ~3x; a starved machine lags behind (never ahead)
+        # ~3x; a starved machine lags behind (never ahead)
+        assert FAST_SIM_RATIO_MIN * wall < sim <= FAST_SIM_RATIO_MAX * wall
     finally:
         probe.close()
         stop(proc)

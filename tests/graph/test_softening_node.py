@@ -12,6 +12,16 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from support.processes import start, stop
+from support.tolerances import (
+    DIRECTIONAL_STIFFNESS_REL,
+    NODE_AXIS_STIFFNESS_REL,
+    NODE_STIFFNESS_REL,
+    PLANNED_STIFFNESS_REL,
+    RATE_LIMIT_SLACK,
+    STAMP_FLOOR_S,
+    T_BP_DECIMALS_REL,
+    TENSION_ROUND_OFF_N,
+)
 
 from tdcr_model.design import preset
 from tdcr_model.stiffness import tip_stiffness_at
@@ -62,7 +72,7 @@ def _settle(graph, target, timeout=15.0):
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
         graph[1].spin_once(timeout_sec=0.02)
-        if got["sp"] and np.allclose(got["sp"][-1][1].effort, target, atol=1e-9):
+        if got["sp"] and np.allclose(got["sp"][-1][1].effort, target, atol=TENSION_ROUND_OFF_N):
             return
     raise AssertionError(f"setpoints did not reach {target}: {got['sp'][-1][1].effort}")
 
@@ -71,10 +81,10 @@ def test_stiffness_command_gives_setpoints_with_that_stiffness(graph):
     res = _call(graph, SofteningCommand(tip_angle=THETA, mode=SofteningCommand.MODE_STIFFNESS,
                                         stiffness=10.0, stiffness_direction=math.pi / 2))
     assert res.success, res.message
-    assert res.predicted_stiffness == pytest.approx(10.0, rel=1e-3)
+    assert res.predicted_stiffness == pytest.approx(10.0, rel=PLANNED_STIFFNESS_REL)
     d = preset("paper-2disk").with_overrides(friction_coefficient=0.0)
     assert tip_stiffness_at(d, t1=res.tension_1, t2=res.tension_2).kyy == \
-        pytest.approx(10.0, rel=2e-2)
+        pytest.approx(10.0, rel=NODE_STIFFNESS_REL)
     _settle(graph, [res.tension_1, res.tension_2])
     sp = graph[3]["sp"][-1][1]
     assert list(sp.name) == ["tendon_1", "tendon_2"]
@@ -83,7 +93,7 @@ def test_stiffness_command_gives_setpoints_with_that_stiffness(graph):
     assert state.total_tension == pytest.approx(res.tension_1 + res.tension_2)
     # no controller in this graph: the node's own margin (0.95), and the state says so
     assert "standalone" in state.limit_source
-    assert state.total_tension_limit == pytest.approx(0.95 * 22.043, rel=1e-4)
+    assert state.total_tension_limit == pytest.approx(0.95 * 22.043, rel=T_BP_DECIMALS_REL)
     _assert_axis_stiffness_at_the_setpoints(graph)
 
 
@@ -93,15 +103,15 @@ def _assert_axis_stiffness_at_the_setpoints(graph):
     _spin(graph, 0.2)
     sp = list(graph[3]["sp"][-1][1].effort)
     state = graph[3]["state"][-1]
-    assert [state.tension_1, state.tension_2] == pytest.approx(sp, abs=1e-9)
+    assert [state.tension_1, state.tension_2] == pytest.approx(sp, abs=TENSION_ROUND_OFF_N)
     d = preset("paper-2disk").with_overrides(friction_coefficient=0.0)
     ref = tip_stiffness_at(d, t1=sp[0], t2=sp[1])
     assert ref.ok, ref.message
-    assert state.predicted_stiffness_xx == pytest.approx(ref.kxx, rel=1e-2)
-    assert state.predicted_stiffness_yy == pytest.approx(ref.kyy, rel=1e-2)
+    assert state.predicted_stiffness_xx == pytest.approx(ref.kxx, rel=NODE_AXIS_STIFFNESS_REL)
+    assert state.predicted_stiffness_yy == pytest.approx(ref.kyy, rel=NODE_AXIS_STIFFNESS_REL)
     if state.command.stiffness_direction == math.pi / 2:  # along y0: K_d is K_yy
         assert state.predicted_stiffness == pytest.approx(state.predicted_stiffness_yy,
-                                                          rel=1e-9)
+                                                          rel=DIRECTIONAL_STIFFNESS_REL)
 
 
 def test_infeasible_command_is_rejected_and_setpoints_hold(graph):
@@ -134,8 +144,9 @@ def test_total_tension_step_is_ramped_at_the_rate_limit(graph):
     steps = np.abs(np.diff(eff[1:], axis=0)).max(axis=1)
     dts = np.diff(stamps[1:])
     # per tendon never faster than the limit (the node's own clock stamps each setpoint)
-    assert np.all(steps <= RATE * np.maximum(dts, 1e-3) * 1.05 + 1e-9)
-    assert eff.sum(axis=1).max() <= 0.95 * 22.043 + 1e-9
+    assert np.all(steps <= RATE * np.maximum(dts, STAMP_FLOOR_S) * RATE_LIMIT_SLACK
+                  + TENSION_ROUND_OFF_N)
+    assert eff.sum(axis=1).max() <= 0.95 * 22.043 + TENSION_ROUND_OFF_N
     assert len(got["sp"]) > 10  # a ramp, not a jump
     _assert_axis_stiffness_at_the_setpoints(graph)
 
@@ -149,7 +160,7 @@ def test_commands_by_topic(graph):
         pub.publish(SofteningCommand(tip_angle=THETA, mode=1, total_tension=13.0))
         _spin(graph, 0.2)
         st = got["state"][-1]
-        if abs(st.total_tension - 13.0) < 1e-9:
+        if abs(st.total_tension - 13.0) < TENSION_ROUND_OFF_N:
             target = st
             break
     assert target is not None

@@ -17,6 +17,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from support.tolerances import (
+    K_TOLERANCE_PCT,
+    NEWTON_ABS,
+    NONLINEAR_K_REL,
+    PLANNED_TOTAL_ABS_N,
+    ROUND_OFF_REL,
+    SAME_LINEARISATION_REL,
+    ULP_ABS,
+)
 
 from tdcr_model.design import preset
 from tdcr_model.statics import TipForce, forward_statics, minimum_total_tension
@@ -30,8 +39,6 @@ BIN = Path(sys.executable).parent
 THETA_D = -math.pi / 4
 G = 9.80665
 DESIGN = preset("paper-2disk").with_overrides(friction_coefficient=0.0)  # as tdcr_rig runs it
-#: The acceptance bound of issue 8: measured K vs the nonlinear model (%).
-K_TOLERANCE_PCT = 5.0
 
 
 # ---------------------------------------------------------------------------- pure parts
@@ -47,11 +54,11 @@ def test_parse_total_accepts_min_offsets_and_numbers_and_names_bad_entries():
 def test_min_is_the_minimum_feasible_total_tension_plus_the_margin():
     # independent reference: the statics core's minimum (tendon 2 slack), Sec. V.C
     ref = minimum_total_tension(DESIGN, THETA_D)
-    assert ref.converged and ref.t2 == pytest.approx(0.0, abs=1e-9)
+    assert ref.converged and ref.t2 == pytest.approx(0.0, abs=NEWTON_ABS)
     curve = stiffness_curve(DESIGN, THETA_D)
     totals = protocol.resolve_totals(["min", "min+0.3", "13", "17"], curve, min_margin_n=0.2)
     assert totals == pytest.approx([ref.total_tension + 0.2, ref.total_tension + 0.5, 13.0,
-                                    17.0], abs=1e-9)
+                                    17.0], abs=NEWTON_ABS)
     with pytest.raises(ValueError, match=r"outside the feasible range \[8\.88"):
         protocol.resolve_totals(["30"], curve)
     with pytest.raises(ValueError, match="at least one"):
@@ -69,7 +76,7 @@ def test_steps_follow_the_bag_contract():
     assert steps[1].reference and not steps[4].reference
     assert [s.mass_g for s in steps[2:4]] == [2.0, 5.0]
     fx, fy = steps[3].force_n  # 5 g along -y0
-    assert fx == pytest.approx(0.0, abs=1e-15) and fy == pytest.approx(-0.005 * G)
+    assert fx == pytest.approx(0.0, abs=ULP_ABS) and fy == pytest.approx(-0.005 * G)
     assert plan.hold_s == plan.settle_s + plan.window_s
     assert protocol.ExperimentPlan(totals_n=(9.0,)).weights_g == PAPER_WEIGHTS_G
 
@@ -137,7 +144,7 @@ def test_simulated_experiment_matches_the_nonlinear_model(tmp_path):
     groups = result["groups"]
     t_min = minimum_total_tension(DESIGN, THETA_D).total_tension
     assert [g["total_tension_n"] for g in groups] == pytest.approx([t_min + 0.2, 13.0, 17.0],
-                                                                   abs=1e-6)
+                                                                   abs=PLANNED_TOTAL_ABS_N)
     assert (tmp_path / "fig18.png").stat().st_size > 0
     ks = []
     for g in groups:
@@ -157,19 +164,19 @@ def test_simulated_experiment_matches_the_nonlinear_model(tmp_path):
 
     # independently: the bag analysed again gives the same numbers
     again = analyse_stiffness(read_experiment(bag), window_s=1.0, settle_s=1.0)
-    assert [g.stiffness_n_per_m for g in again.groups] == pytest.approx(ks, rel=1e-12)
+    assert [g.stiffness_n_per_m for g in again.groups] == pytest.approx(ks, rel=ROUND_OFF_REL)
     # one group's predictions recomputed from the statics core directly (cold starts, numpy)
     g = again.groups[1]
     t1, t2 = g.setpoints_n
     forces = np.array([w.force_n for w in g.weights])
-    assert forces == pytest.approx([w * 1e-3 * G for w in PAPER_WEIGHTS_G], rel=1e-12)
+    assert forces == pytest.approx([w * 1e-3 * G for w in PAPER_WEIGHTS_G], rel=ROUND_OFF_REL)
     k_ref = _nonlinear_k(t1, t2, forces, [w.n for w in g.weights])
-    assert g.prediction.stiffness_n_per_m == pytest.approx(k_ref, rel=1e-6)
+    assert g.prediction.stiffness_n_per_m == pytest.approx(k_ref, rel=NONLINEAR_K_REL)
     assert abs(g.stiffness_n_per_m - k_ref) / k_ref < K_TOLERANCE_PCT / 100
     lin = tip_stiffness(DESIGN, forward_statics(DESIGN, t1, t2), "fixed-tensions")
     assert g.prediction.linearised_n_per_m == pytest.approx(1.0 / lin.compliance[1, 1],
-                                                            rel=1e-9)
-    assert lin.kyy == pytest.approx(1.0 / lin.compliance[1, 1], rel=1e-9)
+                                                            rel=SAME_LINEARISATION_REL)
+    assert lin.kyy == pytest.approx(1.0 / lin.compliance[1, 1], rel=SAME_LINEARISATION_REL)
 
 
 def test_ctrl_c_releases_the_tip_force_and_the_motors_and_closes_the_bag(tmp_path):

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from support.processes import start, stop
+from support.tolerances import PLANNED_STIFFNESS_REL, SETPOINT_RATE_MIN_HZ
 
 BIN = Path(sys.executable).parent
 
@@ -45,7 +46,8 @@ def test_command_and_echo_state(nodes):
     p = tdcr("command", "--theta", str(-math.pi / 4), "--stiffness", "10", "--direction", "y")
     assert p.stdout.startswith("accepted")
     state = json.loads(tdcr("echo", "softening/state", "--json").stdout.splitlines()[0])
-    assert state["active"] is True and state["predicted_stiffness"] == pytest.approx(10, 1e-3)
+    assert state["active"] is True and state["predicted_stiffness"] == pytest.approx(
+        10, PLANNED_STIFFNESS_REL)
     p = tdcr("command", "--theta", str(-math.pi / 4), "--stiffness", "50", rc=1)
     assert "rejected" in p.stdout and "achievable range" in p.stdout
     tdcr("command", "--theta", "0.1", rc=2)
@@ -57,4 +59,4 @@ def test_status_lists_nodes_and_rates(nodes):
     assert "/tdcr/model" in out and "/tdcr/softening" in out
     assert "/tdcr/tension_setpoints" in out
     rate = next(ln for ln in out.splitlines() if "/tdcr/tension_setpoints" in ln)
-    assert float(rate.split()[1]) > 5.0  # published at 20 Hz while active
+    assert float(rate.split()[1]) > SETPOINT_RATE_MIN_HZ  # published at 20 Hz while active

@@ -14,6 +14,14 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 from support.loop_probe import RUNNING, TIMEOUT_S, Rig, assess, hold, running, step_response
 from support.processes import config, start_node, stop
+from support.tolerances import (
+    CONTROLLER_JITTER_S,
+    ESTOP_PUBLISH_S,
+    SETTLE_S,
+    STEADY_STD_N,
+    STEP_OVERSHOOT_PCT,
+    TRIGGER_DELAY_SPLIT_S,
+)
 
 from tdcr_model.design import preset
 
@@ -35,16 +43,17 @@ def test_step_both_1_to_10(rig):
     t, y = step_response(rig, (1.0, 1.0), (10.0, 10.0))
     for j in range(2):
         settle, over, std = assess(t, y[:, j], 1.0, 10.0)
-        assert settle <= 2.0, f"tendon {j + 1} settles in {settle:.2f} s"
-        assert over <= 5.0, f"tendon {j + 1} overshoot {over:.1f} %"
-        assert std <= 0.1
+        assert settle <= SETTLE_S, f"tendon {j + 1} settles in {settle:.2f} s"
+        assert over <= STEP_OVERSHOOT_PCT, f"tendon {j + 1} overshoot {over:.1f} %"
+        assert std <= STEADY_STD_N
 
 
 def test_step_tendon_1_2_to_15_with_tendon_2_at_2(rig):
     t, y = step_response(rig, (2.0, 2.0), (15.0, 2.0))
     for j, (b, a) in enumerate(((2.0, 15.0), (2.0, 2.0))):
         settle, over, std = assess(t, y[:, j], b, a)
-        assert settle <= 2.0 and over <= 5.0 and std <= 0.1, (j, settle, over, std)
+        assert settle <= SETTLE_S and over <= STEP_OVERSHOOT_PCT and std <= STEADY_STD_N, (
+            j, settle, over, std)
 
 
 @pytest.mark.parametrize(("bad", "needle"), [
@@ -106,7 +115,7 @@ def test_emergency_stop_releases_at_once_until_enabled(rig):
     assert rig.call(rig.estop, Trigger.Request()).success
     rig.spin(0.05)
     zero = [t for t, d in rig.commands if t >= t0 and d == [0.0, 0.0]]
-    assert zero and zero[0] - t0 < 0.1  # published by the service itself
+    assert zero and zero[0] - t0 < ESTOP_PUBLISH_S  # published by the service itself
     rig.spin(1.0)
     assert all(d == [0.0, 0.0] for t, d in rig.commands if t > zero[0])
     rig.setpoint(5.0, 5.0)  # ignored while stopped
@@ -136,7 +145,7 @@ def test_stale_measurement_releases_within_three_periods(ros_context):
         zero = [t for t, d in probe.commands if t > last and d == [0.0, 0.0]]
         assert zero, "no release"
         # stale after max(3 x 50 ms, 100 ms) = 150 ms; released at the next period (+ jitter)
-        assert zero[0] - last < 0.15 + 3 * 0.05 + 0.1
+        assert zero[0] - last < 0.15 + 3 * 0.05 + CONTROLLER_JITTER_S
         assert all(d == [0.0, 0.0] for t, d in probe.commands if t >= zero[0])
         assert probe.mode() == 5.0  # stale
     finally:
@@ -174,9 +183,9 @@ def test_measurement_trigger_sends_the_command_in_the_readings_callback(ros_cont
               f"({len(delays)} of 60)")
         assert len(delays) >= 50
         if trigger == "measurement":
-            assert median < 0.010
+            assert median < TRIGGER_DELAY_SPLIT_S
         else:
-            assert median > 0.010
+            assert median > TRIGGER_DELAY_SPLIT_S
     finally:
         probe.close()
         stop(ctrl)

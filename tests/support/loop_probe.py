@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from support.processes import stop_all
+from support.tolerances import SETTLE_BAND_N
 
 TIMEOUT_S = 20.0
 RUNNING = 2.0
@@ -111,7 +112,7 @@ def assess(t, y, before, target):
     w = max(1, round(0.5 / dt))
     mean = np.convolve(y, np.ones(w) / w, mode="valid")
     tm = t[w - 1:]
-    outside = np.nonzero(np.abs(mean - target) > 0.1)[0]
+    outside = np.nonzero(np.abs(mean - target) > SETTLE_BAND_N)[0]
     if not outside.size:
         settle = tm[0]
     elif outside[-1] + 1 >= tm.size:  # still outside at the end: never settled
