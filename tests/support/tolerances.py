@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 # ============================================================================ floating point
-#: rtol=0: the comparison is absolute only (assert_allclose's default rtol 1e-7 would add to it).
+#: An rtol of zero: the bound is the absolute one alone (assert_allclose's default rtol is 1e-7).
 ABSOLUTE_ONLY = 0.0
 #: Bit for bit: float32 values written to a bag and read back unchanged.
 EXACT = 0
@@ -46,8 +46,8 @@ CURVATURE_ROUND_OFF_ABS = 1e-9
 
 # ================================================================= solvers and integration
 # ---- the statics core (statics.RESIDUAL_TOL = 1e-10 N times the load scale max(1 N, T))
-#: One converged solve: residual <= 1e-10 x loads of 1-25 N leaves ~1e-9 in tensions (N),
-#: tip (m, rad), states and in what symmetry or a constraint row makes exact (t1 + t2 = T_d).
+#: Converged solves: residual <= 1e-10 x loads of 1-25 N leaves ~1e-9 in tensions (N), tips
+#: and path lengths (m, rad), states, and in what symmetry or a constraint makes exact.
 NEWTON_ABS = 1e-9
 #: A converged solve's reported residual: 1e-10 x max(1 N, T) is below 1e-8 for T < 100 N.
 CONVERGED_RESIDUAL_MAX = 1e-8
@@ -60,6 +60,9 @@ MIRROR_REL = 1e-9
 #: One equilibrium reached by two solves (cold and warm start, forward of an inverse, batch
 #: and single, a discovered and a cold-started one): each to RESIDUAL_TOL, together ~1e-8.
 TWO_SOLVES_ABS = 1e-8
+#: The batch Newton and forward_statics from one guess, same settings: the same iterates
+#: up to round-off, both stopped at RESIDUAL_TOL.
+BATCH_VS_SINGLE_ABS = 1e-9
 #: Zero by symmetry in a discovered or continued configuration (S-shape tip angle, a straight
 #: subsegment's angle): solver error, while bent shapes differ by 1e-2 or more.
 SHAPE_ZERO_ABS = 1e-8

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from support.tolerances import ABSOLUTE_ONLY, NEWTON_ABS, SHAPE_ZERO_ABS, TWO_SOLVES_ABS
+from support.tolerances import ABSOLUTE_ONLY, BATCH_VS_SINGLE_ABS, SHAPE_ZERO_ABS, TWO_SOLVES_ABS
 
 from tdcr_model.batch import solve_batch
 from tdcr_model.discovery import DiscoveryResult, discover, paper_guesses
@@ -160,7 +160,8 @@ def test_batch_agrees_with_forward_statics_on_random_guesses(two_disk, one_disk)
             ref = forward_statics(design, t1, t2, tip, x0=g)
             assert bool(batch.converged[k]) == ref.converged, (k, ref.message)
             if ref.converged:
-                np.testing.assert_allclose(batch.x[k], ref.x, rtol=ABSOLUTE_ONLY, atol=NEWTON_ABS)
+                np.testing.assert_allclose(batch.x[k], ref.x, rtol=ABSOLUTE_ONLY,
+                                           atol=BATCH_VS_SINGLE_ABS)
                 assert batch.residual[k] <= batch.tolerance
                 agreed += 1
     assert agreed >= 6
