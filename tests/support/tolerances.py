@@ -57,8 +57,8 @@ INVERSE_ANGLE_ABS = 1e-10
 MIRROR_ABS = 1e-10
 #: ... and quantities derived from them (tip angles, stiffnesses), relative.
 MIRROR_REL = 1e-9
-#: One equilibrium reached by two solves (cold and warm start, forward of an inverse, batch
-#: and single, a discovered and a cold-started one): each to RESIDUAL_TOL, together ~1e-8.
+#: One equilibrium reached by two solves (cold and warm start, forward of an inverse, a
+#: discovered or continued one and a fresh one): each to RESIDUAL_TOL, together ~1e-8.
 TWO_SOLVES_ABS = 1e-8
 #: The batch Newton and forward_statics from one guess, same settings: the same iterates
 #: up to round-off, both stopped at RESIDUAL_TOL.
