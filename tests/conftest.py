@@ -10,15 +10,7 @@ imported by name.
 
 import gc
 import os
-import random
 import tempfile
-
-os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(100, 199)))
-os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-if 'ROS_LOG_DIR' not in os.environ:
-    _ros_tmp = tempfile.mkdtemp(prefix='tdcr-ros-')
-    os.environ['ROS_LOG_DIR'] = os.path.join(_ros_tmp, 'log')
-    os.environ.setdefault('ROS_HOME', os.path.join(_ros_tmp, 'home'))
 
 # hypothesis caches to .hypothesis/ in the working directory: keep the work tree clean.
 os.environ.setdefault('HYPOTHESIS_STORAGE_DIRECTORY',
@@ -26,6 +18,11 @@ os.environ.setdefault('HYPOTHESIS_STORAGE_DIRECTORY',
 
 import pytest
 from hypothesis import HealthCheck, settings
+
+from tdcr_model.graph import isolate
+
+# before any test module imports rclpy (tdcr_model.graph does not)
+isolate(prefix='tdcr-ros-')
 
 # Derandomized (the same examples every run: never flaky), no example database in the work
 # tree, no per-example deadline (a loaded 2-core machine).

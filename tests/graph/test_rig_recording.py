@@ -3,67 +3,23 @@ independent subscriber with the same QoS, then SIGTERM mid-run leaves a readable
 
 from __future__ import annotations
 
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import QoSProfile, qos_profile_sensor_data
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from support.references import bench_module
 from support.tolerances import BAG_FRACTION_MIN, BEST_EFFORT_LOSS_MAX, COMMON_WINDOW_FRACTION_MIN
 
-from tdcr_softening.bag import compare_runs, compare_stamped, read_bag
+from tdcr_softening.bag import compare_runs, compare_stamped
 
-BIN = Path(sys.executable).parent
 RECORD_S = 60.0
 
 
 @pytest.mark.slow
 def test_sixty_seconds_of_the_simulated_rig_are_recorded_without_loss(ros_context, tmp_path):
-    procs = [subprocess.Popen([str(BIN / name), "--ros-args", "--log-level", "warn"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-             for name in ("simulator_node", "tension_controller")]
-    node = rclpy.create_node("rig_recording_check", context=ros_context)
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(node)
-    tensions, commands = [], []
-    node.create_subscription(JointState, "/tdcr/tendon_tensions",
-                             lambda m: tensions.append((m.header.stamp.sec,
-                                                        m.header.stamp.nanosec)),
-                             qos_profile_sensor_data)
-    node.create_subscription(Float64MultiArray, "/tdcr/motor_commands",
-                             lambda m: commands.append((time.time_ns(), tuple(m.data))),
-                             QoSProfile(depth=1000))
-    pub = node.create_publisher(JointState, "/tdcr/tension_setpoints", QoSProfile(depth=10))
-    bag = tmp_path / "rig"
-    rec = subprocess.Popen([str(BIN / "tdcr_record"), "-o", str(bag)],
-                           stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    try:
-        t0 = time.monotonic()
-        while time.monotonic() - t0 < RECORD_S + 10.0:  # discovery, then the recording
-            ex.spin_once(timeout_sec=0.01)
-            if int((time.monotonic() - t0) * 20) % 20 == 0:  # a setpoint change now and then
-                k = int(time.monotonic() - t0) // 10 % 2
-                pub.publish(JointState(name=["tendon_1", "tendon_2"],
-                                       effort=[3.0 + 3.0 * k, 2.0]))
-        rec.send_signal(signal.SIGTERM)  # mid-run: the rig keeps going
-        assert rec.wait(timeout=20) == 0
-        for _ in range(50):
-            ex.spin_once(timeout_sec=0.01)
-    finally:
-        if rec.poll() is None:
-            rec.kill()
-        for p in procs:
-            p.terminate()
-            p.wait(timeout=10)
-        ex.shutdown()
-        node.destroy_node()
-    data = read_bag(bag)
+    # the recorder soak of bench/recorder_bench.py, 60 s instead of 10 minutes (10 s of
+    # discovery and start-up first); SIGTERM reaches the recorder mid-run
+    run = bench_module("recorder_bench").record_rig(RECORD_S, tmp_path / "rig",
+                                                    context=ros_context, settle_s=10.0)
+    assert run["recorder_exit"] == 0
+    data, tensions, commands = run["bag"], run["tensions"], run["commands"]
     rec_t = [(m.header.stamp.sec, m.header.stamp.nanosec)
              for _, m in data.messages["/tdcr/tendon_tensions"]]
     rec_c = [(t, tuple(m.data)) for t, m in data.messages["/tdcr/motor_commands"]]

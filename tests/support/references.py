@@ -11,13 +11,14 @@ from pathlib import Path
 
 from support import elastica
 
-__all__ = ["baseline", "elastica"]
+__all__ = ["baseline", "bench_module", "elastica"]
 
 BENCH = Path(__file__).resolve().parents[2] / "bench"
 
 
-def _bench_module(name: str):
-    """``bench/<name>.py`` as a module (once; bench/ is not a package)."""
+def bench_module(name: str):
+    """``bench/<name>.py`` as a module (once; bench/ is not a package): the references and
+    the scenarios the benchmarks run, which tests run shorter."""
     qualified = f"tdcr_bench_{name}"
     if qualified not in sys.modules:
         spec = importlib.util.spec_from_file_location(qualified, BENCH / f"{name}.py")
@@ -27,4 +28,4 @@ def _bench_module(name: str):
     return sys.modules[qualified]
 
 
-baseline = _bench_module("baseline")
+baseline = bench_module("baseline")

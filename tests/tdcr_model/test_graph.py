@@ -212,3 +212,14 @@ def test_every_parameter_file_value_is_declared_and_equals_the_node_default(name
         assert declared - in_files <= {"use_sim_time", "start_type_description_service"}
     finally:
         node.destroy_node()
+
+
+def test_isolate_gives_a_graph_of_its_own_and_keeps_what_is_set(tmp_path):
+    from tdcr_model.graph import ISOLATED_DOMAINS, isolate
+
+    env = isolate({})
+    assert int(env["ROS_DOMAIN_ID"]) in ISOLATED_DOMAINS
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert Path(env["ROS_LOG_DIR"]).parent.is_dir() and "ROS_HOME" in env
+    given = {"ROS_DOMAIN_ID": "7", "ROS_LOG_DIR": str(tmp_path), "ROS_HOME": str(tmp_path)}
+    assert isolate(dict(given)) == {**given, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
